@@ -1,0 +1,69 @@
+"""The Snakebot's static description: a chain of identical spheres linked by 2-DoF actuated joints.
+
+Defaults describe a robot of plausible size and strength (the paper gives no numbers):
+
+* 15 spheres of radius 0.05 m (a 10 cm cross-section, body length 1.5 m) and mass 0.25 kg each
+  (density ~480 kg/m^3, a hollow shell with servos inside), 3.75 kg in all;
+* joint limits of +-pi/4 on both axes, the usual range of hobby-servo snake robots;
+* position servos in the manner of ODE's joint motors: each actuator drives its joint angle
+  towards the desired one, saturating at ``max_torque_nm``; 2 N m lifts about three segments
+  straight out (3 x 0.25 kg x 9.81 m/s^2 x ~0.2 m lever), enough to raise a loop off the ground
+  for sidewinding, not enough to hold the whole body up as a rigid beam;
+* rubber-on-floor Coulomb friction (static 0.8 > dynamic 0.6) and little bounce.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class SnakeConfig(BaseModel):
+    """Morphology, actuation, contact and timing of the simulated Snakebot (SI units)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    n_segments: int = Field(15, ge=2, le=64, description="number of spheres in the chain")
+    radius_m: float = Field(0.05, gt=0, description="sphere radius")
+    mass_kg: float = Field(0.25, gt=0, description="mass of one sphere")
+    joint_limit_rad: float = Field(
+        math.pi / 4, gt=0, lt=math.pi / 2, description="hard limit |angle| of both joint axes"
+    )
+    max_torque_nm: float = Field(2.0, gt=0, description="actuator torque limit (ODE fMax)")
+    servo_gain_per_s: float = Field(
+        20.0, gt=0, description="servo: desired joint speed = gain * angle error (ODE-style motor)"
+    )
+    friction_static: float = Field(0.8, ge=0, description="Coulomb static coefficient")
+    friction_dynamic: float = Field(0.6, ge=0, description="Coulomb dynamic coefficient")
+    restitution: float = Field(0.1, ge=0, le=1, description="normal restitution of contacts")
+    gravity_m_s2: float = Field(9.81, ge=0, description="gravity magnitude, along -z")
+    dt_control_s: float = Field(0.05, gt=0, description="control step: desired angles change")
+    n_steps: int = Field(180, ge=1, description="control steps in a trial")
+    substeps: int = Field(20, ge=1, le=1000, description="physics substeps per control step")
+
+    @model_validator(mode="after")
+    def _dynamic_not_above_static(self) -> SnakeConfig:
+        if self.friction_dynamic > self.friction_static:
+            raise ValueError("friction_dynamic must not exceed friction_static")
+        return self
+
+    @property
+    def n_joints(self) -> int:
+        """Joints between neighbouring segments (n_segments - 1)."""
+        return self.n_segments - 1
+
+    @property
+    def body_length_m(self) -> float:
+        """Length of the straight chain, tip to tip (n_segments diameters)."""
+        return 2.0 * self.radius_m * self.n_segments
+
+    @property
+    def trial_s(self) -> float:
+        """Trial duration in seconds (n_steps * dt_control_s)."""
+        return self.n_steps * self.dt_control_s
+
+    @property
+    def dt_substep_s(self) -> float:
+        """Physics time step in seconds."""
+        return self.dt_control_s / self.substeps
