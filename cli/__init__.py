@@ -1,0 +1,1 @@
+"""The ``snakewarp`` command-line application."""

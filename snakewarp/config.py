@@ -1,0 +1,104 @@
+"""Configuration of one evolution run: the GP (paper Table 1), the robot, the scene, the fitness.
+
+Every field has the paper's value (or our documented choice) as its default; a YAML file may set
+any subset, and unknown or invalid fields are rejected with the field's dotted path named.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from lpcsg import GPConfig
+from snakewarp.scene import SCENES
+from snakewarp.snake import SnakeConfig
+
+
+class ConfigError(ValueError):
+    """A configuration file or value that cannot be used; the message names file and field."""
+
+
+class EvolveConfig(BaseModel):
+    """Everything that determines one run (with the seed, it reproduces the run on CPU)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    gp: GPConfig = Field(default_factory=GPConfig)
+    snake: SnakeConfig = Field(default_factory=SnakeConfig)
+    scene: str = Field("flat", description="scene name, see snakewarp.scene.SCENES")
+    scene_seed: int = Field(0, ge=0, description="seed of randomly placed scene geometry")
+    fitness: Literal["any", "forward", "tunnel"] = "any"
+    damage: int = Field(0, ge=0, description="number of dead joints, evenly spread")
+    seed: int = Field(0, ge=0, description="seed of the run's numpy Generator")
+    device: str = Field("cpu", description="Warp device: cpu or cuda:N")
+
+    @field_validator("scene")
+    @classmethod
+    def _known_scene(cls, v: str) -> str:
+        if v not in SCENES:
+            raise ValueError(f"unknown scene {v!r}; valid: {', '.join(SCENES)}")
+        return v
+
+    @field_validator("device")
+    @classmethod
+    def _known_device(cls, v: str) -> str:
+        if v != "cpu" and not (v.startswith("cuda:") and v[5:].isdigit()):
+            raise ValueError(f"device must be 'cpu' or 'cuda:N', got {v!r}")
+        return v
+
+    @model_validator(mode="after")
+    def _damage_fits(self) -> EvolveConfig:
+        if self.damage > self.snake.n_joints:
+            raise ValueError(f"damage {self.damage} exceeds the {self.snake.n_joints} joints")
+        return self
+
+
+def _describe(err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(x) for x in e["loc"]) or "(top level)"
+        parts.append(f"{loc}: {e['msg']}")
+    return "; ".join(parts)
+
+
+def validate_config(data: dict, source: str = "<config>") -> EvolveConfig:
+    """Build an EvolveConfig from a mapping, raising ConfigError that names the bad fields."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a mapping of fields, got {type(data).__name__}")
+    try:
+        return EvolveConfig.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(f"{source}: {_describe(e)}") from None
+
+
+def load_config(path: str | Path) -> EvolveConfig:
+    """Read a YAML (or JSON) config file with a safe loader."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f":{mark.line + 1}:{mark.column + 1}" if mark else ""
+        raise ConfigError(f"{path}{where}: not valid YAML ({getattr(e, 'problem', e)})") from None
+    return validate_config({} if data is None else data, str(path))
+
+
+def merge(cfg: EvolveConfig, overrides: dict) -> EvolveConfig:
+    """A copy of ``cfg`` with dotted-path overrides (``{"gp.population_size": 50}``) validated."""
+    data = cfg.model_dump()
+    for dotted, value in overrides.items():
+        if value is None:
+            continue
+        node = data
+        *parents, leaf = dotted.split(".")
+        for key in parents:
+            node = node[key]
+        node[leaf] = value
+    return validate_config(data, "command line")

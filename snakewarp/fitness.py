@@ -1,0 +1,31 @@
+"""Fitness of a trial (paper Section 2.2.4): velocity of the centre of mass over the trial, scaled
+so that 100 means a displacement of twice the body length during the trial."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from snakewarp.snake import SnakeConfig
+
+#: Fitness variants: ``any`` horizontal displacement in any direction; ``forward`` signed
+#: displacement along the initial head direction (+x; moving backwards scores below zero);
+#: ``tunnel`` displacement along the tunnel's axis (x), either way.
+FITNESS_KINDS = ("any", "forward", "tunnel")
+
+
+def displacement(com: np.ndarray, kind: str = "any") -> np.ndarray:
+    """Distance [pop] in metres credited by ``kind`` for centre-of-mass tracks ``com`` [pop, T, 3]."""
+    if kind not in FITNESS_KINDS:
+        raise ValueError(f"unknown fitness {kind!r}; valid: {', '.join(FITNESS_KINDS)}")
+    d = np.asarray(com, dtype=np.float64)[:, -1, :2] - np.asarray(com, dtype=np.float64)[:, 0, :2]
+    if kind == "any":
+        return np.hypot(d[:, 0], d[:, 1])
+    if kind == "forward":
+        return d[:, 0]
+    return np.abs(d[:, 0])
+
+
+def fitness(com: np.ndarray, snake: SnakeConfig, kind: str = "any") -> np.ndarray:
+    """Fitness [pop]: 100 * displacement / (2 * body length); NaN tracks score 0."""
+    f = 100.0 * displacement(com, kind) / (2.0 * snake.body_length_m)
+    return np.nan_to_num(f, nan=0.0, posinf=0.0, neginf=0.0)

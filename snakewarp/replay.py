@@ -1,0 +1,107 @@
+"""Re-simulate a genotype and write what a researcher looks at: views, Figure 10, GIF, USD."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import lpcsg
+from snakewarp.config import EvolveConfig, merge, validate_config
+from snakewarp.evaluate import SnakeEvaluator
+from snakewarp.fitness import displacement, fitness
+from snakewarp.rundir import atomic_write, read_json
+
+
+@dataclass(frozen=True)
+class Genotype:
+    """A genotype with the settings it was evolved under and the fitness the run recorded."""
+
+    tree: object
+    cfg: EvolveConfig
+    recorded_fitness: float | None
+    source: Path
+
+
+def load_genotype(source: str | Path, grammar: str | Path = "grammars/snake.bnf",
+                  cfg: EvolveConfig | None = None) -> Genotype:
+    """Read a run directory (its best-of-run) or a genotype XML file (with ``grammar``)."""
+    source = Path(source)
+    if source.is_dir():
+        run_cfg = validate_config(read_json(source / "config.json"), str(source / "config.json"))
+        g = lpcsg.Grammar.from_file(source / "grammar.bnf")
+        ckpt = read_json(source / "checkpoint.json") if (source / "checkpoint.json").exists() \
+            else None
+        if ckpt is None:
+            raise FileNotFoundError(f"{source}: no finished generation to replay yet")
+        return Genotype(lpcsg.from_xml(ckpt["best_xml"], g), run_cfg, ckpt["best_fitness"],
+                        source)
+    g = lpcsg.Grammar.from_file(grammar)
+    try:
+        text = source.read_text()
+    except OSError as e:
+        raise FileNotFoundError(f"{source}: cannot read genotype ({e.strerror})") from None
+    return Genotype(lpcsg.from_xml(text, g), cfg or EvolveConfig(), None, source)
+
+
+def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
+           damage: int | None = None, usd: bool = False, gif: bool = True) -> dict:
+    """Simulate ``genotype`` (optionally in another scene or with damage) and write the outputs.
+
+    Returns the summary also written to ``out_dir/replay.json`` (fitness, displacement, files).
+    """
+    from snakewarp import render
+
+    cfg = merge(genotype.cfg, {"scene": scene, "damage": damage})
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ev = SnakeEvaluator(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device)
+    phen = lpcsg.phenotype(genotype.tree)
+    roll = ev.rollout([phen], record="segments")
+    fit = float(fitness(roll.com, cfg.snake, cfg.fitness)[0])
+    dist = float(displacement(roll.com, cfg.fitness)[0])
+    seg, com, boxes = roll.segments[0], roll.com[0], ev.scene.boxes
+    s = cfg.snake
+    title = f"{cfg.scene}, fitness {fit:.1f} ({cfg.fitness})" + (
+        f", {cfg.damage} dead joints" if cfg.damage else "")
+    files = {k: str(v) for k, v in render.render_views(
+        seg, com, s.radius_m, s.dt_control_s, out_dir=out, stem="gait",
+        boxes=boxes if len(boxes) else None, title=title).items()}
+    files["central_segment"] = str(render.render_central_segment(
+        seg, com, s.dt_control_s, out_path=out / "central_segment.png", radius_m=s.radius_m,
+        title=title))
+    if gif:
+        files["gif"] = str(render.render_gif(seg, com, s.radius_m, s.dt_control_s,
+                                             out_path=out / "gait.gif",
+                                             boxes=boxes if len(boxes) else None, title=title))
+    if usd:
+        from snakewarp.usd import write_usd
+
+        files["usd"] = str(write_usd(seg, s.radius_m, s.dt_control_s,
+                                     boxes if len(boxes) else None, out / "gait.usda"))
+    same_conditions = scene in (None, genotype.cfg.scene) and damage in (None, genotype.cfg.damage)
+    summary = {
+        "source": str(genotype.source), "phenotype": phen, "scene": cfg.scene,
+        "damage": cfg.damage, "fitness_kind": cfg.fitness, "fitness": fit,
+        "displacement_m": dist, "trial_s": s.n_steps * s.dt_control_s,
+        "speed_m_s": dist / (s.n_steps * s.dt_control_s),
+        "recorded_fitness": genotype.recorded_fitness if same_conditions else None,
+        "files": files,
+    }
+    atomic_write(out / "replay.json", json.dumps(summary, indent=1) + "\n")
+    lines = [f"fitness        {fit:.4f} ({cfg.fitness}; 100 = twice the body length)",
+             f"displacement   {dist:.4f} m in {summary['trial_s']:.2f} s "
+             f"({summary['speed_m_s']:.3f} m/s)"]
+    if summary["recorded_fitness"] is not None:
+        lines.append(f"recorded       {summary['recorded_fitness']:.4f} (by the run)")
+    atomic_write(out / "fitness.txt", "\n".join(lines) + "\n")
+    return summary
+
+
+def replay_run(source: str | Path, out: str | Path | None = None, **kw) -> Path:
+    """Replay a run directory's best-of-run into ``source/replay`` (or ``out``); returns it."""
+    g = load_genotype(source)
+    target = Path(out) if out else Path(source) / "replay"
+    replay(g, target, **kw)
+    return target
+

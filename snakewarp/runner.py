@@ -1,0 +1,193 @@
+"""Independent GP runs that advance together: one simulator launch per generation for all of them.
+
+``evolve`` is one run; an experiment is many. Each run owns a :class:`RunDir`, checkpoints after
+every generation and resumes from it; since the engine's state holds its random generator and the
+physics is deterministic on CPU, a resumed run ends exactly where an uninterrupted one would.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import socket
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+import lpcsg
+from snakewarp.config import EvolveConfig, validate_config
+from snakewarp.evaluate import SnakeEvaluator
+from snakewarp.rundir import RunDir, RunDirError, atomic_write, read_json, write_json
+
+#: Called after every finished generation of every run with (run, stats record).
+GenerationCallback = Callable[["Run", dict], None]
+
+
+def environment(cfg: EvolveConfig) -> dict:
+    """What reproduces a run besides its config: versions, device, host, time, command line."""
+    versions = {}
+    for pkg in ("snakewarp", "warp-lang", "numpy", "lxml", "pydantic", "typer"):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    return {
+        "seed": cfg.seed,
+        "device": cfg.device,
+        "versions": versions,
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "host": socket.gethostname(),
+        "cpu_count": os.cpu_count(),
+        "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "command": sys.argv,
+    }
+
+
+def evaluator_key(cfg: EvolveConfig) -> tuple:
+    """Runs whose keys are equal can share one simulator launch."""
+    return (cfg.snake.model_dump_json(), cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage,
+            cfg.device)
+
+
+@dataclass
+class Run:
+    """One GP run: its folder, engine, current state and statistics history."""
+
+    rundir: RunDir
+    cfg: EvolveConfig
+    engine: lpcsg.GPEngine
+    state: lpcsg.GPState
+    history: list[dict] = field(default_factory=list)
+    best_xml: str = ""
+    best_fitness: float = float("-inf")
+    finished: bool = False
+
+    @property
+    def path(self) -> Path:
+        return self.rundir.path
+
+    @property
+    def evaluations(self) -> int:
+        return self.history[-1]["evaluations"] if self.history else 0
+
+
+def start_run(path: str | os.PathLike, cfg: EvolveConfig, grammar_text: str,
+              seed_individuals: Sequence[str] = ()) -> Run:
+    """Create a run directory (refusing one that already holds a run) and its initial state.
+
+    ``seed_individuals`` are genotype XML strings placed in the initial population (adaptation).
+    """
+    rundir = RunDir(path).open(create=True)
+    try:
+        if rundir.file("config.json").exists():
+            raise RunDirError(f"{rundir.path}: already holds a run; use `snakewarp resume`")
+        grammar = lpcsg.Grammar.from_text(grammar_text, source=str(rundir.file("grammar.bnf")))
+        seeds = [lpcsg.from_xml(x, grammar) for x in seed_individuals]
+        atomic_write(rundir.file("grammar.bnf"), grammar_text)
+        write_json(rundir.file("seeds.json"), list(seed_individuals))
+        write_json(rundir.file("meta.json"), environment(cfg))
+        write_json(rundir.file("config.json"), cfg.model_dump(mode="json"))
+    except BaseException:
+        rundir.close()
+        raise
+    engine = lpcsg.GPEngine(grammar, cfg.gp)
+    return Run(rundir, cfg, engine, engine.init(cfg.seed, seed_individuals=seeds))
+
+
+def resume_run(path: str | os.PathLike) -> Run:
+    """Reopen a run directory at its last checkpoint (or its start if none was written)."""
+    rundir = RunDir(path).open(create=False)
+    try:
+        if not rundir.file("config.json").exists():
+            raise RunDirError(f"{rundir.path}: no config.json, not a run directory")
+        cfg = validate_config(read_json(rundir.file("config.json")),
+                              str(rundir.file("config.json")))
+        grammar = lpcsg.Grammar.from_file(rundir.file("grammar.bnf"))
+        engine = lpcsg.GPEngine(grammar, cfg.gp)
+        ckpt = rundir.load_checkpoint()
+        if ckpt is None:
+            seeds = [lpcsg.from_xml(x, grammar) for x in read_json(rundir.file("seeds.json"))]
+            return Run(rundir, cfg, engine, engine.init(cfg.seed, seed_individuals=seeds))
+        run = Run(rundir, cfg, engine, engine.load_state(ckpt["engine"]), ckpt["history"],
+                  ckpt["best_xml"], ckpt["best_fitness"], ckpt.get("finished", False))
+        rundir.write_derived(ckpt)  # a kill between checkpoint and derived files is repaired here
+        if run.finished and not rundir.done:
+            rundir.mark_done()
+        return run
+    except BaseException:
+        rundir.close()
+        raise
+
+
+def _record(run: Run, stats: lpcsg.GenerationStats, n_evaluated: int, seconds: float) -> dict:
+    best_xml = lpcsg.to_xml(stats.best)
+    if stats.best_fitness > run.best_fitness:
+        run.best_fitness, run.best_xml = float(stats.best_fitness), best_xml
+    rec = {
+        "generation": int(stats.generation),
+        "best": float(stats.best_fitness),
+        "mean": float(stats.mean_fitness),
+        "k_lms": int(stats.k_lms),
+        "stagnation": int(stats.stagnation),
+        "lms_size": int(stats.lms_size),
+        "evaluations": run.evaluations + n_evaluated,
+        "seconds": round(seconds, 4),
+        "timings": {k: round(float(v), 5) for k, v in stats.timings.items()},
+    }
+    run.history.append(rec)
+    run.finished = bool(stats.terminated)
+    checkpoint = {
+        "engine": run.engine.save_state(run.state),
+        "history": run.history,
+        "best_xml": run.best_xml,
+        "best_fitness": run.best_fitness,
+        "finished": run.finished,
+    }
+    lms = run.engine.lms_snapshot(run.state) if run.cfg.gp.variant == "lms" else None
+    run.rundir.save_generation(checkpoint, best_xml, lms)
+    if run.finished:
+        run.rundir.mark_done()
+    return rec
+
+
+def advance(runs: Sequence[Run], evaluators: dict[tuple, SnakeEvaluator],
+            on_generation: GenerationCallback | None = None) -> int:
+    """Advance every unfinished run by one generation; returns how many advanced.
+
+    Runs sharing an evaluator are evaluated together in a single simulator launch.
+    """
+    groups: dict[tuple, list[Run]] = {}
+    for run in runs:
+        if not run.finished:
+            groups.setdefault(evaluator_key(run.cfg), []).append(run)
+    for key, group in groups.items():
+        if key not in evaluators:
+            c = group[0].cfg
+            evaluators[key] = SnakeEvaluator(c.snake, c.scene, c.scene_seed, c.fitness,
+                                             c.damage, c.device)
+        t0 = time.perf_counter()
+        asked = [run.engine.ask(run.state) for run in group]
+        phenotypes = [lpcsg.phenotype(t) for trees in asked for t in trees]
+        fit = evaluators[key](phenotypes)
+        offsets = np.cumsum([0] + [len(a) for a in asked])
+        for i, run in enumerate(group):
+            run.state, stats = run.engine.tell(run.state, fit[offsets[i]:offsets[i + 1]])
+            rec = _record(run, stats, len(asked[i]), time.perf_counter() - t0)
+            if on_generation is not None:
+                on_generation(run, rec)
+    return sum(len(g) for g in groups.values())
+
+
+def run_until_done(runs: Sequence[Run], on_generation: GenerationCallback | None = None,
+                   evaluators: dict | None = None) -> None:
+    """Advance all runs together until each has met its termination criterion."""
+    evaluators = {} if evaluators is None else evaluators
+    while advance(runs, evaluators, on_generation):
+        pass
