@@ -175,7 +175,8 @@ def show(
 @app.command()
 def experiment(
     name: str = typer.Argument(..., help="preset: fig5-any, fig6-forward, fig7-tunnel, "
-                                         "fig8-challenging, fig14-damage"),
+                                         "fig8-challenging, fig11-13-generality, "
+                                         "fig14-damage"),
     runs: int = typer.Option(10, help="independent runs of each variant"),
     grammar: Path = typer.Option(Path("grammars/snake.bnf"), help="BNF grammar file"),
     from_dir: Optional[Path] = typer.Option(None, "--from",
@@ -201,6 +202,16 @@ def experiment(
         from snakewarp.config import EvolveConfig, load_config
         from snakewarp.experiment import plan_experiment, preset
 
+        if name == "fig11-13-generality":
+            if from_dir is None:
+                raise ValueError("fig11-13-generality evaluates an adaptation: give --from "
+                                 "a finished fig8-challenging experiment")
+            from snakewarp.generality import evaluate_generality
+
+            target = out or Path("runs") / name
+            evaluate_generality(from_dir, target)
+            typer.echo(f"report written to {target / 'report.md'}")
+            return
         preset(name)
         if backend not in ("local", "ray"):
             raise ValueError(f"unknown backend {backend!r}; valid: local, ray")

@@ -25,6 +25,10 @@ from pathlib import Path
 from typing import Any
 
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
 class RunDirError(RuntimeError):
     """A run directory that cannot be used: locked, unwritable, or with corrupt files."""
 
@@ -36,6 +40,7 @@ def atomic_write(path: Path, data: str | bytes) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), 0o666 & ~_UMASK)  # mkstemp's 0600 is not what users expect
             f.write(raw)
             f.flush()
             os.fsync(f.fileno())

@@ -1,0 +1,116 @@
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from cli.app import app
+from clikit import GRAMMAR, comparable
+
+runner = CliRunner()
+
+
+def _experiment(name, out, config, *extra):
+    return runner.invoke(app, ["experiment", name, "--grammar", str(GRAMMAR), "--config",
+                               str(config), "--out", str(out), "--runs", "2", "--plain", *extra])
+
+
+@pytest.fixture(scope="module")
+def fig5(tmp_path_factory):
+    """A tiny fig5-any experiment (2 runs x 2 variants), shared by the tests below."""
+    from clikit import write_tiny_config
+
+    tmp = tmp_path_factory.mktemp("fig5")
+    cfg = write_tiny_config(tmp)
+    out = tmp / "fig5"
+    r = _experiment("fig5-any", out, cfg)
+    assert r.exit_code == 0, r.output
+    return out, cfg
+
+
+def test_experiment_runs_every_variant_and_reports(fig5):
+    out, _ = fig5
+    runs = sorted(p.name for p in (out / "runs").iterdir())
+    assert runs == ["canonical-0", "canonical-1", "lms-0", "lms-1"]
+    assert all((out / "runs" / r / "done").exists() for r in runs)
+    info = json.loads((out / "experiment.json").read_text())
+    assert info["name"] == "fig5-any" and info["runs"] == 2
+    report = (out / "report" / "report.md").read_text()
+    assert "1.6" in report  # the paper's effort ratio stands beside ours
+    # run k of both variants starts from the same seed
+    seeds = {r: json.loads((out / "runs" / r / "config.json").read_text())["seed"] for r in runs}
+    assert seeds["lms-0"] == seeds["canonical-0"] != seeds["lms-1"]
+
+
+def test_batched_runs_equal_a_run_on_its_own(fig5, tmp_path):
+    out, cfg = fig5
+    alone = tmp_path / "alone"
+    r = runner.invoke(app, ["evolve", "--grammar", str(GRAMMAR), "--config", str(cfg),
+                            "--out", str(alone), "--plain", "--no-replay", "--variant", "lms",
+                            "--seed", "1"])
+    assert r.exit_code == 0, r.output
+    assert comparable(alone) == comparable(out / "runs" / "lms-1")
+
+
+def test_existing_experiment_needs_resume(fig5):
+    out, cfg = fig5
+    r = _experiment("fig5-any", out, cfg)
+    assert r.exit_code == 2 and "--resume" in r.output
+    before = {p: p.read_text() for p in out.glob("runs/*/checkpoint.json")}
+    r = _experiment("fig5-any", out, cfg, "--resume", "--no-report")
+    assert r.exit_code == 0, r.output
+    assert {p: p.read_text() for p in out.glob("runs/*/checkpoint.json")} == before
+
+
+def test_adaptation_needs_a_source(tmp_path, tiny_config):
+    r = _experiment("fig14-damage", tmp_path / "d", tiny_config)
+    assert r.exit_code == 2 and "--from" in r.output
+
+
+def test_damage_adaptation_from_an_earlier_experiment(fig5, tmp_path):
+    src, cfg = fig5
+    out = tmp_path / "dmg"
+    r = _experiment("fig14-damage", out, cfg, "--from", str(src), "--variants", "lms",
+                    "--runs", "1")
+    assert r.exit_code == 0, r.output
+    top = json.loads((out / "experiment.json").read_text())
+    assert top["conditions"] == ["damage-1", "damage-2", "damage-4", "damage-8"]
+    d2 = json.loads((out / "damage-2" / "experiment.json").read_text())
+    assert d2["damage"] == 2 and d2["healthy_best_fitness"] > 0 and d2["seeded"] == 4
+    ckpt = json.loads((out / "damage-2" / "runs" / "lms-0" / "checkpoint.json").read_text())
+    assert ckpt["history"][0]["generation"] == 0
+
+
+def test_unknown_experiment_lists_presets(tmp_path, tiny_config):
+    r = _experiment("fig99", tmp_path / "x", tiny_config)
+    assert r.exit_code == 2 and "fig5-any" in r.output
+
+
+def test_ray_backend_gives_the_local_results(fig5, tmp_path):
+    pytest.importorskip("ray")
+    import ray
+
+    src, cfg = fig5
+    out = tmp_path / "ray"
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        r = _experiment("fig5-any", out, cfg, "--backend", "ray", "--batch", "2")
+    finally:
+        ray.shutdown()
+    assert r.exit_code == 0, r.output
+    for run in ("lms-0", "lms-1", "canonical-0", "canonical-1"):
+        assert comparable(out / "runs" / run) == comparable(src / "runs" / run)
+
+
+def test_adaptation_and_generality(fig5, tmp_path):
+    src, cfg = fig5
+    fig8 = tmp_path / "fig8"
+    r = _experiment("fig8-challenging", fig8, cfg, "--from", str(src), "--runs", "1")
+    assert r.exit_code == 0, r.output
+    gen = tmp_path / "gen"
+    r = _experiment("fig11-13-generality", gen, cfg, "--from", str(fig8))
+    assert r.exit_code == 0, r.output
+    res = json.loads((gen / "generality.json").read_text())
+    assert set(res["scenes"]) == {"pile", "pen"}
+    assert res["scenes"]["pen"]["before"]["n"] == 4
+    assert (gen / "pile-after" / "gait_top.png").stat().st_size > 0
+    assert "| pen | after |" in (gen / "report.md").read_text()

@@ -1,0 +1,45 @@
+import json
+
+from typer.testing import CliRunner
+
+from cli.app import app
+from clikit import GRAMMAR
+
+runner = CliRunner()
+
+
+def _run(tmp_path, tiny_config):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["evolve", "--grammar", str(GRAMMAR), "--config", str(tiny_config),
+                            "--out", str(out), "--plain", "--no-replay"])
+    assert r.exit_code == 0, r.output
+    return out
+
+
+def test_replay_run_dir_and_genotype_file(tmp_path, tiny_config):
+    run = _run(tmp_path, tiny_config)
+    r = runner.invoke(app, ["replay", str(run), "--no-gif"])
+    assert r.exit_code == 0, r.output
+    rep = json.loads((run / "replay" / "replay.json").read_text())
+    assert rep["fitness"] == rep["recorded_fitness"]
+    assert "recorded" in (run / "replay" / "fitness.txt").read_text()
+    # a bare genotype file replays with default settings (180 steps here, not the run's 20)
+    r = runner.invoke(app, ["replay", str(run / "best.xml"), "--grammar", str(GRAMMAR),
+                            "--out", str(tmp_path / "rep2"), "--no-gif", "--scene", "pen"])
+    assert r.exit_code == 0, r.output
+    rep2 = json.loads((tmp_path / "rep2" / "replay.json").read_text())
+    assert rep2["scene"] == "pen" and rep2["recorded_fitness"] is None
+
+
+def test_replay_rejects_a_genotype_the_grammar_cannot_derive(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<GP><nonsense/></GP>")
+    r = runner.invoke(app, ["replay", str(bad), "--grammar", str(GRAMMAR)])
+    assert r.exit_code == 2 and "error" in r.output
+
+
+def test_show_prints_both_formulas(tmp_path, tiny_config):
+    run = _run(tmp_path, tiny_config)
+    r = runner.invoke(app, ["show", str(run)])
+    assert r.exit_code == 0, r.output
+    assert "horizontal" in r.output and "vertical" in r.output and "fitness" in r.output
