@@ -70,12 +70,13 @@ BINARY: dict[str, Callable] = {"+": np.add, "-": np.subtract, "*": np.multiply, 
 class Expression:
     """A parsed expression; build with :meth:`parse`."""
 
-    __slots__ = ("__weakref__", "_fn", "text", "variables")
+    __slots__ = ("__weakref__", "_fn", "_infix", "text", "variables")
 
-    def __init__(self, text: str, fn: Callable, variables: frozenset[str]):
+    def __init__(self, text: str, fn: Callable, variables: frozenset[str], infix: str):
         self.text = text
         self._fn = fn
         self.variables = variables
+        self._infix = infix
 
     @staticmethod
     def parse(text: str) -> Expression:
@@ -92,6 +93,11 @@ class Expression:
         except KeyError as e:
             raise ExpressionError(f"variable {e.args[0]!r} not given; have "
                                   f"{sorted(env)}", text=self.text) from None
+
+    def to_infix(self) -> str:
+        """Readable infix formula: ``nop`` dropped, 3.1416 and 1.5708 as pi and pi/2, ``/`` and
+        ``sqrt`` protected as in :meth:`evaluate` (``sqrt`` of the absolute value)."""
+        return self._infix
 
     def __repr__(self) -> str:
         return f"Expression({self.text!r})"
@@ -157,25 +163,51 @@ def _parse_cached(text: str) -> Expression:
         i += 1
     if stack:
         raise ExpressionError(f"unclosed '(' of {stack[-1][0]!r}", stack[-1][1], text)
-    return Expression(text, result, frozenset(variables))
+    return Expression(text, result[0], frozenset(variables), result[1])
 
 
-def _atom(tok: str, p: int, text: str, variables: set[str]) -> Callable:
+#: Infix precedence: atoms and calls bind tightest, then unary minus, then * /, then + -.
+_ATOM, _NEG, _MUL, _ADD = 4, 3, 2, 1
+_BINARY_PREC = {"+": _ADD, "-": _ADD, "*": _MUL, "/": _MUL}
+_NAMED_CONSTANTS = {3.1416: "pi", 1.5708: "pi/2"}
+
+#: A parsed node: (evaluator, infix text, infix precedence).
+_Node = tuple[Callable, str, int]
+
+
+def _atom(tok: str, p: int, text: str, variables: set[str]) -> _Node:
     if _NUMBER.match(tok):
         value = np.float64(float(tok))
-        return lambda env: value
+        shown = _NAMED_CONSTANTS.get(float(tok), tok)
+        return (lambda env: value), shown, (_MUL if "/" in shown else _ATOM)
     if _NAME.match(tok) and tok not in UNARY:
         variables.add(tok)
-        return lambda env: env[tok]
+        return (lambda env: env[tok]), tok, _ATOM
     raise ExpressionError(f"{tok!r} is neither a number nor a variable name", p, text)
 
 
-def _apply(op: str, p: int, args: list[Callable], text: str) -> Callable:
+def _wrap(node: _Node, min_prec: int) -> str:
+    return node[1] if node[2] >= min_prec else f"({node[1]})"
+
+
+def _apply(op: str, p: int, args: list[_Node], text: str) -> _Node:
     if len(args) == 1 and op in UNARY:
         f, (a,) = UNARY[op], args
-        return lambda env: f(a(env))
+        fa = a[0]
+        if op == "nop":
+            infix, prec = a[1], a[2]
+        elif op == "-":
+            infix, prec = "-" + _wrap(a, _ATOM), _NEG
+        elif op == "sqrt":
+            infix, prec = f"sqrt(|{a[1]}|)", _ATOM
+        else:
+            infix, prec = f"{op}({a[1]})", _ATOM
+        return (lambda env: f(fa(env))), infix, prec
     if len(args) == 2 and op in BINARY:
         f, (a, b) = BINARY[op], args
-        return lambda env: f(a(env), b(env))
+        fa, fb = a[0], b[0]
+        prec = _BINARY_PREC[op]
+        right = _wrap(b, prec + (op in "-/"))  # a - (b - c), a / (b * c)
+        return (lambda env: f(fa(env), fb(env))), f"{_wrap(a, prec)} {op} {right}", prec
     want = " or ".join(str(k) for k, d in ((1, UNARY), (2, BINARY)) if op in d)
     raise ExpressionError(f"{op!r} takes {want} argument(s), got {len(args)}", p, text)

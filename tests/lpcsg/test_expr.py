@@ -105,3 +105,16 @@ def test_every_snake_phenotype_evaluates(seed):
     for part in (h, v):
         out = np.broadcast_to(Expression.parse(part).evaluate(ENV), (5, 4))
         assert out.shape == (5, 4)
+
+
+@pytest.mark.parametrize("prefix, infix", [
+    ("(sin (+ (* 1.5708 time) segment_id))", "sin(pi/2 * time + segment_id)"),
+    ("(- (- time 1.0) (- 0.5 time))", "time - 1.0 - (0.5 - time)"),
+    ("(/ time (* 2.0 time))", "time / (2.0 * time)"),
+    ("(- (+ time 1.0))", "-(time + 1.0)"),
+    ("(sqr (nop (sqrt (- time))))", "sqr(sqrt(|-time|))"),
+    ("(* (+ time 1.0) 3.1416)", "(time + 1.0) * pi"),
+    ("(/ 1.0 1.5708)", "1.0 / (pi/2)"),
+])
+def test_to_infix_is_readable_and_keeps_precedence(prefix, infix):
+    assert Expression.parse(prefix).to_infix() == infix
