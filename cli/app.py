@@ -28,6 +28,11 @@ def _user_errors():
             FileNotFoundError)
 
 
+def _write_failure(e: OSError) -> str:
+    return (f"cannot write {e.filename or 'the run directory'} ({e.strerror or e}); "
+            "the last checkpoint is intact")
+
+
 def _run_with_progress(runs, plain: Optional[bool] = None) -> bool:
     """Advance runs to the end with a progress display; False if stopped by Ctrl-C."""
     from cli.progress import GenerationProgress
@@ -40,6 +45,9 @@ def _run_with_progress(runs, plain: Optional[bool] = None) -> bool:
         typer.secho("interrupted: the last finished generation is saved; continue with "
                     f"`snakewarp resume {runs[0].path}`", err=True, fg="yellow")
         return False
+    except OSError as e:
+        _fail(f"{_write_failure(e)}; continue with `snakewarp resume {runs[0].path}` once "
+              "it is fixed")
     finally:
         for r in runs:
             r.rundir.close()
@@ -188,6 +196,9 @@ def experiment(
     steps: Optional[int] = typer.Option(None, help="control steps per trial (180)"),
     seed: Optional[int] = typer.Option(None, help="seed of run 0; run k uses seed + k"),
     device: Optional[str] = typer.Option(None, help="cpu (default) or cuda:N"),
+    devices: Optional[str] = typer.Option(
+        None, help="local backend: deal runs over these devices, one worker each "
+                   "(cuda:0,cuda:1,...; cpu may repeat)"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvolveConfig fields"),
     out: Optional[Path] = typer.Option(None, help="experiment directory (runs/<name>)"),
     resume: bool = typer.Option(False, help="continue an interrupted experiment"),
@@ -226,6 +237,10 @@ def experiment(
         out = out or Path("runs") / name
         specs = plan_experiment(name, out, grammar_text, runs, base, overrides, from_dir,
                                 resume, tuple(v.strip() for v in variants.split(",")))
+        if devices:
+            from snakewarp.experiment import spread
+
+            specs = spread(specs, [d.strip() for d in devices.split(",")])
     except _user_errors() as e:
         _fail(str(e))
     typer.echo(f"experiment {name}: {len(specs)} runs in {out}")
@@ -245,6 +260,9 @@ def experiment(
         typer.secho(f"interrupted: continue with `snakewarp experiment {name} --out {out} "
                     "--resume`", err=True, fg="yellow")
         raise typer.Exit(130)
+    except OSError as e:
+        _fail(f"{_write_failure(e)}; continue with `snakewarp experiment {name} --out {out} "
+              "--resume` once it is fixed")
     except _user_errors() as e:
         _fail(str(e))
     if report:

@@ -15,7 +15,7 @@ initial populations (common random numbers).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import lpcsg
@@ -95,12 +95,24 @@ class RunSpec:
     cfg: EvolveConfig
     grammar_text: str
     seeds: tuple[str, ...] = ()
+    worker: int = 0
 
     def open(self) -> Run:
         """Resume the run if its directory holds one, else start it."""
         if (Path(self.path) / "config.json").exists():
-            return resume_run(self.path)
-        return start_run(self.path, self.cfg, self.grammar_text, self.seeds)
+            run = resume_run(self.path)
+        else:
+            run = start_run(self.path, self.cfg, self.grammar_text, self.seeds)
+        run.worker = self.worker
+        return run
+
+
+def spread(specs: Sequence[RunSpec], devices: Sequence[str]) -> list[RunSpec]:
+    """Deal the runs round-robin over ``devices`` (e.g. ``cuda:0, cuda:1``; ``cpu`` may repeat),
+    one worker per entry. A run keeps the device it was started on when resumed; results do not
+    depend on the device count because each run is evaluated independently of the others."""
+    return [replace(s, cfg=merge(s.cfg, {"device": devices[i % len(devices)]}),
+                    worker=i % len(devices)) for i, s in enumerate(specs)]
 
 
 def plan_experiment(name: str, exp_dir: str | Path, grammar_text: str, runs: int = 10,

@@ -14,6 +14,7 @@ import socket
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -68,6 +69,8 @@ class Run:
     best_xml: str = ""
     best_fitness: float = float("-inf")
     finished: bool = False
+    #: runs of different workers are evaluated concurrently (one host thread per worker)
+    worker: int = 0
 
     @property
     def path(self) -> Path:
@@ -157,25 +160,52 @@ def _record(run: Run, stats: lpcsg.GenerationStats, n_evaluated: int, seconds: f
     return rec
 
 
+def _evaluate(jobs: list[tuple[int, SnakeEvaluator, list[str]]]) -> list[np.ndarray]:
+    """Fitness of each (worker, evaluator, phenotypes) job; the jobs of different workers run
+    concurrently (one host thread per worker), those of one worker one after the other."""
+    by_worker: dict[int, list[int]] = {}
+    for i, (worker, _, _) in enumerate(jobs):
+        by_worker.setdefault(worker, []).append(i)
+    out: list[np.ndarray] = [np.zeros(0)] * len(jobs)
+
+    def work(indices: list[int]) -> None:
+        for i in indices:
+            out[i] = jobs[i][1](jobs[i][2])
+
+    if len(by_worker) <= 1:
+        for indices in by_worker.values():
+            work(indices)
+    else:
+        with ThreadPoolExecutor(len(by_worker)) as pool:
+            list(pool.map(work, by_worker.values()))  # list() re-raises a worker's exception
+    return out
+
+
 def advance(runs: Sequence[Run], evaluators: dict[tuple, SnakeEvaluator],
             on_generation: GenerationCallback | None = None) -> int:
     """Advance every unfinished run by one generation; returns how many advanced.
 
-    Runs sharing an evaluator are evaluated together in a single simulator launch.
+    Runs of one worker sharing an evaluator (same robot, scene, fitness, damage and device) are
+    evaluated together in a single simulator launch; different workers' launches (e.g. one
+    worker per GPU) run concurrently.
     """
     groups: dict[tuple, list[Run]] = {}
     for run in runs:
         if not run.finished:
-            groups.setdefault(evaluator_key(run.cfg), []).append(run)
-    for key, group in groups.items():
+            groups.setdefault((evaluator_key(run.cfg), run.worker), []).append(run)
+    t0 = time.perf_counter()
+    jobs, asked_by_group = [], []
+    for (key, worker), group in groups.items():
         if key not in evaluators:
             c = group[0].cfg
             evaluators[key] = SnakeEvaluator(c.snake, c.scene, c.scene_seed, c.fitness,
                                              c.damage, c.device)
-        t0 = time.perf_counter()
         asked = [run.engine.ask(run.state) for run in group]
-        phenotypes = [lpcsg.phenotype(t) for trees in asked for t in trees]
-        fit = evaluators[key](phenotypes)
+        asked_by_group.append(asked)
+        jobs.append((worker, evaluators[key],
+                     [lpcsg.phenotype(t) for trees in asked for t in trees]))
+    results = _evaluate(jobs)
+    for group, asked, fit in zip(groups.values(), asked_by_group, results):
         offsets = np.cumsum([0] + [len(a) for a in asked])
         for i, run in enumerate(group):
             run.state, stats = run.engine.tell(run.state, fit[offsets[i]:offsets[i + 1]])

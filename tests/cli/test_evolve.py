@@ -115,3 +115,34 @@ def test_resume_of_finished_run_does_nothing(tmp_path, tiny_config):
 def test_resume_of_non_run_is_refused(tmp_path):
     r = runner.invoke(app, ["resume", str(tmp_path)])
     assert r.exit_code == 2 and "not a run directory" in r.output
+
+
+def test_failed_write_stops_with_a_message_and_keeps_the_checkpoint(tmp_path, tiny_config,
+                                                                    monkeypatch):
+    import errno
+
+    import snakewarp.rundir as rd
+
+    ref = tmp_path / "ref"
+    assert _evolve(ref, tiny_config, "--no-replay", "--target", "1e9").exit_code == 0
+    out = tmp_path / "full"
+    real = rd.atomic_write
+    calls = {"n": 0}
+
+    def disk_fills_up(path, data):
+        if path.name == "checkpoint.json":
+            calls["n"] += 1
+            if calls["n"] == 3:
+                raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        real(path, data)
+
+    monkeypatch.setattr(rd, "atomic_write", disk_fills_up)
+    r = _evolve(out, tiny_config, "--no-replay", "--target", "1e9")
+    assert r.exit_code == 2
+    assert "No space left on device" in r.output and "last checkpoint is intact" in r.output
+    hist = json.loads((out / "checkpoint.json").read_text())["history"]
+    assert len(hist) == 2  # generations 0 and 1 saved, 2 lost with the failed write
+    monkeypatch.setattr(rd, "atomic_write", real)
+    r = runner.invoke(app, ["resume", str(out), "--plain", "--no-replay"])
+    assert r.exit_code == 0, r.output
+    assert comparable(out) == comparable(ref)

@@ -114,3 +114,17 @@ def test_adaptation_and_generality(fig5, tmp_path):
     assert res["scenes"]["pen"]["before"]["n"] == 4
     assert (gen / "pile-after" / "gait_top.png").stat().st_size > 0
     assert "| pen | after |" in (gen / "report.md").read_text()
+
+
+def test_runs_dealt_over_several_workers_give_the_same_results(fig5, tmp_path):
+    src, cfg = fig5
+    out = tmp_path / "two-workers"
+    r = _experiment("fig5-any", out, cfg, "--devices", "cpu,cpu")
+    assert r.exit_code == 0, r.output
+    for run in ("lms-0", "lms-1", "canonical-0", "canonical-1"):
+        assert comparable(out / "runs" / run) == comparable(src / "runs" / run)
+
+
+def test_bad_device_is_named(tmp_path, tiny_config):
+    r = _experiment("fig5-any", tmp_path / "x", tiny_config, "--devices", "cpu,gpu7")
+    assert r.exit_code == 2 and "device" in r.output
