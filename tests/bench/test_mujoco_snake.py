@@ -1,0 +1,121 @@
+"""The MuJoCo reference snake: it loads, matches SnakeConfig, lies still, and sidewinding moves."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository root, for bench/
+
+from bench.mujoco_snake import build_mjcf, build_model, simulate_mujoco
+from bench.vs_mujoco import Motion, compare, heading_diff, motion, speed_ranks
+from snakewarp.gaits import sidewinding, zero
+from snakewarp.snake import SnakeConfig
+
+SNAKE = SnakeConfig(n_steps=40)
+TIMESTEP = 0.0005
+
+
+def test_model_matches_snake_config() -> None:
+    model = build_model(SNAKE, timestep=TIMESTEP)
+    assert model.nbody == SNAKE.n_segments + 1  # + world
+    assert model.nu == 2 * SNAKE.n_joints
+    assert model.nq == 7 + 2 * SNAKE.n_joints
+    np.testing.assert_allclose(model.body_mass[1:], SNAKE.mass_kg)
+    np.testing.assert_allclose(
+        model.jnt_range[1:], [[-SNAKE.joint_limit_rad, SNAKE.joint_limit_rad]] * 28
+    )
+    np.testing.assert_allclose(
+        model.actuator_forcerange, [[-SNAKE.max_torque_nm, SNAKE.max_torque_nm]] * 28
+    )
+    kp = model.actuator_gainprm[:, 0]
+    kv = -model.actuator_biasprm[:, 2]
+    np.testing.assert_allclose(kp / kv, SNAKE.servo_gain_per_s)
+    assert model.opt.timestep == TIMESTEP
+    np.testing.assert_allclose(model.opt.gravity, [0, 0, -SNAKE.gravity_m_s2])
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    centres = data.xpos[1:]
+    np.testing.assert_allclose(centres.mean(axis=0)[:2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(centres[:, 2], SNAKE.radius_m)
+    assert centres[0, 0] > centres[-1, 0]  # head at +x
+
+
+def test_scene_boxes_and_bad_inputs() -> None:
+    boxes = np.array([[[1.0, -0.5, 0.0], [1.2, 0.5, 0.05]]])
+    model = mujoco.MjModel.from_xml_string(build_mjcf(SNAKE, boxes, TIMESTEP))
+    assert model.ngeom == 1 + 1 + SNAKE.n_segments
+    with pytest.raises(ValueError, match="scene_boxes"):
+        build_mjcf(SNAKE, np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="angles"):
+        simulate_mujoco(np.zeros((1, 5, 3, 2)), SNAKE)
+    with pytest.raises(ValueError, match="whole number"):
+        simulate_mujoco(np.zeros((1, 2, 14, 2)), SNAKE, timestep=0.0003)
+
+
+def test_adjacent_spheres_do_not_collide_non_adjacent_do() -> None:
+    # Curl the chain at the limits so the tail comes round to meet the body.
+    angles = np.zeros((1, 30, SNAKE.n_joints, 2), np.float32)
+    angles[..., 0] = SNAKE.joint_limit_rad
+    model = build_model(SNAKE, timestep=TIMESTEP)
+    segs = simulate_mujoco(angles, SNAKE, timestep=TIMESTEP, record="segments")[0, -1]
+    d = np.linalg.norm(segs[:, None] - segs[None], axis=-1)
+    far = ~np.eye(SNAKE.n_segments, dtype=bool) & (
+        np.abs(np.subtract.outer(np.arange(15), np.arange(15))) >= 2
+    )
+    assert d[far].min() > 2 * SNAKE.radius_m - 0.01  # soft contacts: mm, not cm, of overlap
+    assert d[far].min() < 2 * SNAKE.radius_m + 0.02  # and they do touch: the curl is tight
+    assert model.nexclude == SNAKE.n_joints
+
+
+def test_zero_gait_lies_still() -> None:
+    com = simulate_mujoco(zero(SNAKE)[None], SNAKE, timestep=TIMESTEP)
+    assert com.shape == (1, SNAKE.n_steps + 1, 3)
+    assert np.abs(com[0] - com[0, 0]).max() < 1e-3
+
+
+def test_sidewinding_moves_and_mirror_mirrors() -> None:
+    table = sidewinding(SNAKE, waves=1.5)
+    mirrored = table.copy()
+    mirrored[..., 0] *= -1
+    com = simulate_mujoco(np.stack([table, mirrored]), SNAKE, timestep=TIMESTEP)
+    d = com[:, -1, :2] - com[:, 0, :2]
+    assert np.linalg.norm(d[0]) > 0.1  # 10 cm in 2 s
+    np.testing.assert_allclose(d[1], d[0] * [1, -1], atol=0.02)
+
+
+def test_comparison_helpers() -> None:
+    assert heading_diff(170, -170) == -20
+    assert heading_diff(-90, 90) == 180
+    assert speed_ranks([0.1, 0.3, 0.2, 0.0]) == [3, 1, 2, 4]
+    com = np.array([[0.0, 0.0, 0.05], [0.0, 0.9, 0.05]])
+    m = motion(com, 9.0)
+    assert m.speed_m_s == pytest.approx(0.1) and m.heading_deg == pytest.approx(90)
+    still = Motion(0.0, 0.0, 0.0)
+    rows = compare(
+        ["a", "b", "c"],
+        [Motion(0.1, 90, 0.9), Motion(0.05, 0, 0.45), still],
+        [Motion(0.12, 100, 1.08), Motion(0.02, 40, 0.18), still],
+    )
+    assert rows[0].passed
+    assert not rows[1].speed_ok and not rows[1].heading_ok and rows[1].rank_ok
+    assert rows[2].passed
+    swapped = compare(
+        ["a", "b"],
+        [Motion(0.1, 0, 0.9), Motion(0.07, 0, 0.63)],
+        [Motion(0.075, 0, 0.675), Motion(0.105, 0, 0.945)],
+    )
+    assert [r.speed_ok and r.heading_ok for r in swapped] == [True, True]
+    assert [r.rank_ok for r in swapped] == [False, False]
+    # Within the margin the order is not judged.
+    close = compare(
+        ["a", "b"],
+        [Motion(0.1, 0, 0.9), Motion(0.09, 0, 0.81)],
+        [Motion(0.09, 0, 0.81), Motion(0.1, 0, 0.9)],
+    )
+    assert all(r.passed for r in close)
