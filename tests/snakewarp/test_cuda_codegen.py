@@ -1,0 +1,15 @@
+"""The physics kernels also compile for the GPU (Hopper, sm_90) with Warp's bundled NVRTC, so a
+CUDA-only codegen error shows up here, on a machine without a GPU."""
+
+import sys
+
+import pytest
+import warp as wp
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
+def test_physics_kernels_compile_for_sm90(tmp_path):
+    import snakewarp.physics._kernels as kernels
+
+    paths = wp.compile_aot_module(kernels, arch=90, module_dir=tmp_path)
+    assert paths and all(p.exists() and p.stat().st_size > 0 for p in paths)
