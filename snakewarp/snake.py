@@ -9,7 +9,12 @@ Defaults describe a robot of plausible size and strength (the paper gives no num
   towards the desired one, saturating at ``max_torque_nm``; 2 N m lifts about three segments
   straight out (3 x 0.25 kg x 9.81 m/s^2 x ~0.2 m lever), enough to raise a loop off the ground
   for sidewinding, not enough to hold the whole body up as a rigid beam;
-* rubber-on-floor Coulomb friction (static 0.8 > dynamic 0.6) and little bounce.
+* rubber-on-floor Coulomb friction (static 0.8 > dynamic 0.6) and little bounce;
+* 20 physics substeps per 50 ms control step (2.5 ms): doubling them changes the mean fitness
+  of every reference sidewinding gait by <= 4 % (bench/substeps.py, table in
+  snakewarp/physics/README.md) at ~50 ms of CPU per 9 s trial; rolling moves 6 %, and 40
+  substeps (2x the cost) do not converge it either (8 % from 40 to 80). 10 substeps move
+  sidewinding by up to 30 % and let bang-bang tables blow up.
 """
 
 from __future__ import annotations
@@ -40,7 +45,9 @@ class SnakeConfig(BaseModel):
     gravity_m_s2: float = Field(9.81, ge=0, description="gravity magnitude, along -z")
     dt_control_s: float = Field(0.05, gt=0, description="control step: desired angles change")
     n_steps: int = Field(180, ge=1, description="control steps in a trial")
-    substeps: int = Field(20, ge=1, le=1000, description="physics substeps per control step")
+    substeps: int = Field(
+        20, ge=1, le=1000, description="physics substeps per control step (2.5 ms steps)"
+    )
 
     @model_validator(mode="after")
     def _dynamic_not_above_static(self) -> SnakeConfig:

@@ -1,0 +1,92 @@
+"""Convergence of reference-gait fitness with the number of physics substeps.
+
+    python bench/substeps.py [--substeps 10 20 40 80] [--replicas 8] [--steps 180]
+
+Fitness = 100 * displacement / (2 * body_length), as in the paper. Each reference gait of
+``snakewarp.gaits.REFERENCE_GAITS`` is run as an ensemble of ``replicas`` copies whose angles are
+perturbed by 1 mrad (seeded): some gaits are chaotic (a 0.1 mrad change moves their end point by
+tens of percent), so a single run says nothing about convergence; the ensemble mean does.
+Prints a Markdown table: mean fitness +- standard error per substep count, and the relative change
+of the mean when the substeps double. The default substep count is the smallest N for which every
+gait's mean changes by < 5 % from N to 2N, or by less than two standard errors for chaotic gaits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from snakewarp.gaits import REFERENCE_GAITS
+from snakewarp.physics import simulate
+from snakewarp.snake import SnakeConfig
+
+
+def fitness(com: np.ndarray, snake: SnakeConfig) -> np.ndarray:
+    d = com[:, -1, :2] - com[:, 0, :2]
+    return 100.0 * np.linalg.norm(d, axis=1) / (2.0 * snake.body_length_m)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--substeps", nargs="+", type=int, default=[10, 20, 40, 80])
+    ap.add_argument("--replicas", type=int, default=8)
+    ap.add_argument("--steps", type=int, default=180)
+    ap.add_argument("--device", default="cpu")
+    args = ap.parse_args()
+    import warp as wp
+
+    wp.config.quiet = True
+    names = [n for n in REFERENCE_GAITS if n != "zero"]
+    rng = np.random.default_rng(0)
+    base = SnakeConfig(n_steps=args.steps)
+    tables = np.stack([REFERENCE_GAITS[n](base) for n in names])
+    tables = np.repeat(tables, args.replicas, axis=0)
+    tables = tables + rng.normal(0.0, 1e-3, tables.shape).astype(np.float32)
+    means, sems, secs = {}, {}, {}
+    for n in args.substeps:
+        snake = base.model_copy(update={"substeps": n})
+        t0 = time.perf_counter()
+        f = fitness(simulate(tables, snake, device=args.device).com, snake)
+        secs[n] = time.perf_counter() - t0
+        f = f.reshape(len(names), args.replicas)
+        means[n] = f.mean(axis=1)
+        sems[n] = f.std(axis=1, ddof=1) / np.sqrt(args.replicas)
+    subs = args.substeps
+    print(
+        "| gait | "
+        + " | ".join(f"{n} substeps" for n in subs)
+        + " | "
+        + " | ".join(f"{a}->{b}" for a, b in itertools.pairwise(subs))
+        + " |"
+    )
+    print("|---" * (1 + 2 * len(subs) - 1) + "|")
+    ok = {n: True for n in subs[:-1]}
+    for g, name in enumerate(names):
+        cells = [f"{means[n][g]:.1f} ± {sems[n][g]:.1f}" for n in subs]
+        changes = []
+        for a, b in itertools.pairwise(subs):
+            rel = abs(means[b][g] - means[a][g]) / max(abs(means[b][g]), 1.0)
+            noise = 2.0 * np.hypot(sems[a][g], sems[b][g])
+            passed = rel < 0.05 or abs(means[b][g] - means[a][g]) < noise
+            ok[a] &= bool(passed)
+            changes.append(f"{100 * rel:.0f}%{'' if passed else ' ✗'}")
+        print(f"| {name} | " + " | ".join(cells) + " | " + " | ".join(changes) + " |")
+    print(
+        "| wall s | " + " | ".join(f"{secs[n]:.1f}" for n in subs) + " |" + " |" * (len(subs) - 1)
+    )
+    passing = [n for n in subs[:-1] if ok[n]]
+    print(
+        f"\nsmallest substep count whose doubling changes every gait by <5% (or < 2 SE): "
+        f"{passing[0] if passing else 'none in range'}"
+    )
+
+
+if __name__ == "__main__":
+    main()

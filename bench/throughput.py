@@ -1,0 +1,112 @@
+"""Throughput of snakewarp's physics: snake-substeps per second and seconds per trial.
+
+    python bench/throughput.py [--devices cpu cuda:0] [--pops 200 2000 20000] [--steps 180]
+
+Prints one row per device and population: wall seconds for one trial of the whole population
+(compile excluded), seconds per trial per snake, snake-substeps/s, and, when the optional
+``bench/mujoco_snake.py`` and the ``mujoco`` package are importable, MuJoCo (one CPU core, 1 ms
+timestep) and MuJoCo Warp (GPU) on the same model as ratios ``snakewarp speed / MuJoCo speed``.
+The CPU ratio is per core: snakewarp's CPU time is divided over the cores it used.
+Tables are random serpenoid sidewinding gaits (contacts and servos busy, like evolved gaits).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from snakewarp.physics import simulate
+from snakewarp.snake import SnakeConfig
+
+
+def gait_tables(snake: SnakeConfig, pop: int, rng: np.random.Generator) -> np.ndarray:
+    """[pop, steps, joints, 2] sidewinding-like serpenoids with random wave numbers and phases."""
+    t = (np.arange(snake.n_steps) * snake.dt_control_s)[None, :, None]
+    j = np.arange(snake.n_joints)[None, None, :]
+    waves = rng.uniform(0.5, 2.0, (pop, 1, 1))
+    period = rng.uniform(0.5, 1.5, (pop, 1, 1))
+    beta = 2 * np.pi * waves / snake.n_joints
+    phase = 2 * np.pi * t / period - beta * j
+    tab = np.stack([0.5 * np.sin(phase), -0.25 * np.cos(phase)], axis=-1)
+    return np.clip(tab, -snake.joint_limit_rad, snake.joint_limit_rad).astype(np.float32)
+
+
+def time_snakewarp(tables: np.ndarray, snake: SnakeConfig, device: str) -> tuple[float, float]:
+    """(wall seconds, process CPU seconds) of one simulate call, after a warm-up compile."""
+    simulate(tables[:1, :2], snake, device=device)
+    c0, t0 = time.process_time(), time.perf_counter()
+    simulate(tables, snake, device=device)
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def mujoco_columns(snake: SnakeConfig, tables: np.ndarray, device: str) -> str:
+    try:
+        import mujoco  # noqa: F401
+
+        from bench import mujoco_snake
+    except ImportError:
+        return "mujoco not installed"
+    if device == "cpu":
+        sps = mujoco_snake.mujoco_cpu_steps_per_s(snake, timestep=0.001)
+        return f"MuJoCo CPU {sps:,.0f} steps/s/core ({snake.trial_s / 0.001 / sps:.3f} s/trial)"
+    try:
+        sec = mujoco_snake.mujoco_warp_seconds_per_trial(
+            tables, snake, timestep=0.001, device=device
+        )
+    except ImportError:
+        return "mujoco_warp not installed"
+    return f"MuJoCo Warp {sec:.2f} s/trial"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--devices", nargs="+", default=None)
+    ap.add_argument("--pops", nargs="+", type=int, default=[200, 2000, 20000])
+    ap.add_argument("--steps", type=int, default=180)
+    ap.add_argument("--substeps", type=int, default=None)
+    args = ap.parse_args()
+    import warp as wp
+
+    wp.config.quiet = True
+    devices = args.devices or ["cpu"] + [d.alias for d in wp.get_cuda_devices()][:1]
+    base = SnakeConfig(n_steps=args.steps)
+    snake = base if args.substeps is None else base.model_copy(update={"substeps": args.substeps})
+    rng = np.random.default_rng(0)
+    cores = os.cpu_count() or 1
+    print(
+        f"snake: {snake.n_segments} spheres, {snake.substeps} substeps x {snake.n_steps} control "
+        f"steps ({snake.dt_substep_s * 1e3:.2f} ms step, {snake.trial_s:.1f} s trial); "
+        f"{cores} CPU cores"
+    )
+    for device in devices:
+        for pop in args.pops:
+            tables = gait_tables(snake, pop, rng)
+            wall, cpu = time_snakewarp(tables, snake, device)
+            sub = pop * snake.n_steps * snake.substeps
+            line = (
+                f"{device:7s} pop {pop:6d}: {wall:8.2f} s/trial  {wall / pop * 1e3:7.2f} ms/snake "
+                f"{sub / wall:10.3e} snake-substeps/s"
+            )
+            if device == "cpu":
+                per_core = cpu / pop  # CPU seconds per snake-trial on one core
+                line += f"  {per_core * 1e3:6.1f} ms/snake/core ({cpu / wall:.2f} cores busy)"
+                mj = mujoco_columns(snake, tables, device)
+                if mj.startswith("MuJoCo CPU"):
+                    sps = float(mj.split()[2].replace(",", ""))
+                    mj += f"  ratio {snake.trial_s / 0.001 / sps / per_core:.1f}x per core"
+            else:
+                mj = mujoco_columns(snake, tables, device)
+                if mj.startswith("MuJoCo Warp"):
+                    mj += f"  ratio {float(mj.split()[2]) / wall:.1f}x"
+            print(line + "  | " + mj, flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,893 @@
+"""Warp kernel: the Snakebot as substepped XPBD rigid spheres, one thread per snake.
+
+Every thread simulates one snake for the whole trial, looping over control steps and substeps.
+Body state lives in that snake's rows of scratch arrays ``[pop, ...]`` (~20 kB per snake, hot in
+the core's cache on CPU). One substep of length h (Mueller et al. 2020, "Detailed rigid body
+simulation with extended position based dynamics", with the joint projection done directly):
+
+1. predict: v += g h, x += v h, q += h/2 [w, 0] q (solid spheres: isotropic inertia, no
+   gyroscopic term);
+2. contacts: spheres against the ground, the boxes of the scene and non-adjacent segments
+   (|i - k| >= 3; |i - k| = 2 cannot touch within the joint limits) are pushed apart and
+   recorded; each body remembers its deepest static and self contact;
+3. joints: for the whole chain at once, one Newton step of the position constraints (attachment
+   of the two spheres at their touching point, twist = 0, servo target or hard limit on the two
+   actuated axes) with the block-tridiagonal system J W J^T dlam = -C solved by block Cholesky.
+   Bodies held by a contact may not move along its normal (their inverse mass is projected), so
+   joints and contacts do not undo each other. Torque limits, angle limits and contacts that
+   the joints pull away from are handled by a small active-set loop (warm-started from the last
+   substep);
+4. static friction: a contact point that slid less than the static cone allows is put back;
+5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
+   normal force of step 2 plus the joints' push) and restitution.
+
+Frames: segment ``i`` starts at ``x = ((n-1)/2 - i) * 2r`` with identity orientation, so the chain
+axis is body-local +x (towards the head), local z is vertical and local y is horizontal.
+Joint ``j`` links segment ``a = j`` (head side) and ``b = j + 1`` at their touching point, local
+``(-r,0,0)`` on ``a`` and ``(+r,0,0)`` on ``b``. It is a Cardan (Hooke) joint,
+``R_a^T R_b = Rz(h) Ry(v) Rx(twist)`` with twist held at 0: a positive ``h`` (horizontal
+actuator) turns the tail side counterclockwise seen from above, a positive ``v`` (vertical
+actuator) raises the tail side. The constraint rows use the exact gradients of (h, v, twist),
+the dual basis of the Cardan axes (``cardan_rows``).
+
+Servos act as ODE's joint motors: each substep the actuated angle is asked to move to
+``angle0 + servo_gain * (desired - angle0) * h`` (``angle0`` at the start of the substep), with
+the row's multiplier limited to ``max_torque * h^2`` (an impulse of ``max_torque * h``).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+#: contacts remembered per snake between the position and the velocity pass, per segment
+CONTACTS_PER_SEGMENT = 6
+
+KIND_MOTOR = wp.constant(0.0)  # actuated axis: equality row towards the servo target
+KIND_FREE = wp.constant(1.0)  # dead axis within its limits: no row
+KIND_FORCE = wp.constant(2.0)  # saturated motor: fixed lambda = +-tau_max h^2
+KIND_LIMIT = wp.constant(3.0)  # axis at its hard limit: equality row at the limit
+COMPLIANCE = wp.constant(1.0e-3)
+SWEEPS = wp.constant(6)
+ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
+
+
+@wp.func
+def cardan_angles(qa: wp.quat, qb: wp.quat) -> wp.vec3:
+    """(horizontal h, vertical v, twist) with R_a^T R_b = Rz(h) Ry(v) Rx(twist)."""
+    ez = wp.vec3(0.0, 0.0, 1.0)
+    u1 = wp.quat_rotate(qa, ez)
+    d = wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
+    tw = wp.atan2(
+        wp.dot(u1, wp.quat_rotate(qb, wp.vec3(0.0, 1.0, 0.0))), wp.dot(u1, wp.quat_rotate(qb, ez))
+    )
+    return wp.vec3(wp.atan2(d[1], d[0]), wp.atan2(-d[2], wp.sqrt(d[0] * d[0] + d[1] * d[1])), tw)
+
+
+@wp.func
+def cardan_rows(qa: wp.quat, ang: wp.vec3) -> wp.mat33:
+    """World-frame gradients of (h, v, twist) with respect to a rotation of body b (rows): the
+    dual basis of the Cardan axes u1 = R_a z, R_a Rz(h) y, R_b x."""
+    ch = wp.cos(ang[0])
+    sh = wp.sin(ang[0])
+    ax = wp.quat_rotate(qa, wp.vec3(1.0, 0.0, 0.0))
+    ay = wp.quat_rotate(qa, wp.vec3(0.0, 1.0, 0.0))
+    u1 = wp.quat_rotate(qa, wp.vec3(0.0, 0.0, 1.0))
+    xf = ax * ch + ay * sh
+    yf = ay * ch - ax * sh
+    cv = wp.max(wp.cos(ang[1]), 0.1)
+    gh = u1 + xf * (wp.sin(ang[1]) / cv)
+    gt = xf / cv
+    return wp.mat33(gh[0], gh[1], gh[2], yf[0], yf[1], yf[2], gt[0], gt[1], gt[2])
+
+
+@wp.func
+def joint_gram(
+    r1: wp.vec3,
+    g1: wp.mat33,
+    s1: float,
+    t1: float,
+    r2: wp.vec3,
+    g2: wp.mat33,
+    s2: float,
+    t2: float,
+    inv_m: float,
+    inv_i: float,
+    e: wp.mat33,
+) -> wp.spatial_matrix:
+    """J1 W J2^T for two joint Jacobians acting on the same body, J = [[s I, -s [r]x], [0, t G]]
+    (rows: attachment point, then twist, horizontal, vertical), W = diag(inv_m (1 - e^T e), inv_i)."""
+    k1 = wp.skew(r1)
+    k2 = wp.skew(r2)
+    aa = (wp.identity(n=3, dtype=float) - wp.transpose(e) @ e) * (
+        s1 * s2 * inv_m
+    ) + k1 @ wp.transpose(k2) * (s1 * s2 * inv_i)
+    ab = k1 @ wp.transpose(g2) * (-s1 * t2 * inv_i)
+    ba = g1 @ wp.transpose(k2) * (-t1 * s2 * inv_i)
+    bb = g1 @ wp.transpose(g2) * (t1 * t2 * inv_i)
+    out = wp.spatial_matrix()
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = aa[r, c]
+            out[r, 3 + c] = ab[r, c]
+            out[3 + r, c] = ba[r, c]
+            out[3 + r, 3 + c] = bb[r, c]
+    return out
+
+
+@wp.func
+def joint_push(
+    r: wp.vec3, g: wp.mat33, s_lin: float, s_ang: float, lam: wp.spatial_vector
+) -> wp.spatial_vector:
+    """J^T lambda on one body: (linear, angular) position-level impulse."""
+    la = wp.vec3(lam[0], lam[1], lam[2])
+    lr = wp.vec3(lam[3], lam[4], lam[5])
+    ang = wp.cross(r, la) * s_lin + wp.transpose(g) @ lr * s_ang
+    return wp.spatial_vector(la[0] * s_lin, la[1] * s_lin, la[2] * s_lin, ang[0], ang[1], ang[2])
+
+
+@wp.func
+def body_push(
+    j_ra: wp.array2d(dtype=wp.vec3),
+    j_rb: wp.array2d(dtype=wp.vec3),
+    j_g: wp.array2d(dtype=wp.mat33),
+    j_lam: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    i: int,
+    n_joints: int,
+) -> wp.spatial_vector:
+    """Sum of J^T lambda of the (up to two) joints of body i."""
+    imp = wp.spatial_vector()
+    if i > 0:
+        imp = imp + joint_push(j_rb[s, i - 1], j_g[s, i - 1], -1.0, 1.0, j_lam[s, i - 1])
+    if i < n_joints:
+        imp = imp + joint_push(j_ra[s, i], j_g[s, i], 1.0, -1.0, j_lam[s, i])
+    return imp
+
+
+@wp.func
+def chain_gram(
+    j_ra: wp.array2d(dtype=wp.vec3),
+    j_rb: wp.array2d(dtype=wp.vec3),
+    j_g: wp.array2d(dtype=wp.mat33),
+    b_e: wp.array2d(dtype=wp.mat33),
+    j_d: wp.array2d(dtype=wp.spatial_matrix),
+    j_b: wp.array2d(dtype=wp.spatial_matrix),
+    s: int,
+    j: int,
+    inv_m: float,
+    inv_i: float,
+):
+    """Diagonal block D_j and the block B_j coupling joint j-1 with j (through body j)."""
+    ra = j_ra[s, j]
+    rb = j_rb[s, j]
+    gj = j_g[s, j]
+    j_d[s, j] = joint_gram(
+        ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, inv_m, inv_i, b_e[s, j]
+    ) + joint_gram(rb, gj, -1.0, 1.0, rb, gj, -1.0, 1.0, inv_m, inv_i, b_e[s, j + 1])
+    if j > 0:
+        j_b[s, j] = joint_gram(
+            j_rb[s, j - 1], j_g[s, j - 1], -1.0, 1.0, ra, gj, 1.0, -1.0, inv_m, inv_i, b_e[s, j]
+        )
+
+
+@wp.func
+def cholesky66(a: wp.spatial_matrix) -> wp.spatial_matrix:
+    """Lower-triangular L with L L^T = a (a symmetric positive definite), stored with the
+    reciprocal 1 / L_kk on the diagonal so that the solves multiply instead of divide."""
+    lm = wp.spatial_matrix()
+    for k in range(6):
+        d = a[k, k]
+        for p in range(k):
+            d = d - lm[k, p] * lm[k, p]
+        inv = 1.0 / wp.sqrt(wp.max(d, 1.0e-20))
+        lm[k, k] = inv
+        for r in range(k + 1, 6):
+            v = a[r, k]
+            for p in range(k):
+                v = v - lm[r, p] * lm[k, p]
+            lm[r, k] = v * inv
+    return lm
+
+
+@wp.func
+def lower_solve(lm: wp.spatial_matrix, b: wp.spatial_vector) -> wp.spatial_vector:
+    """L^-1 b."""
+    x = wp.spatial_vector()
+    for r in range(6):
+        v = b[r]
+        for p in range(r):
+            v = v - lm[r, p] * x[p]
+        x[r] = v * lm[r, r]
+    return x
+
+
+@wp.func
+def upper_solve(lm: wp.spatial_matrix, b: wp.spatial_vector) -> wp.spatial_vector:
+    """L^-T b."""
+    x = wp.spatial_vector()
+    for rr in range(6):
+        r = 5 - rr
+        v = b[r]
+        for p in range(r + 1, 6):
+            v = v - lm[p, r] * x[p]
+        x[r] = v * lm[r, r]
+    return x
+
+
+@wp.func
+def lower_solve_mat(lm: wp.spatial_matrix, bm: wp.spatial_matrix) -> wp.spatial_matrix:
+    """L^-1 B, column by column."""
+    x = wp.spatial_matrix()
+    for c in range(6):
+        for r in range(6):
+            v = bm[r, c]
+            for p in range(r):
+                v = v - lm[r, p] * x[p, c]
+            x[r, c] = v * lm[r, r]
+    return x
+
+
+@wp.func
+def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix:
+    """d - xm^T xm, exploiting symmetry."""
+    out = wp.spatial_matrix()
+    for r in range(6):
+        for c in range(r, 6):
+            v = d[r, c]
+            for k in range(6):
+                v = v - xm[k, r] * xm[k, c]
+            out[r, c] = v
+            out[c, r] = v
+    return out
+
+
+@wp.func
+def material_shift(x: wp.vec3, q: wp.quat, xp: wp.vec3, qp: wp.quat, r: wp.vec3) -> wp.vec3:
+    """Displacement over the substep of the body point now at world offset r from the centre."""
+    return (x + r) - (xp + wp.quat_rotate(qp, wp.quat_rotate_inv(q, r)))
+
+
+@wp.func
+def blocked_basis(n1: wp.vec3, f1: float, n2: wp.vec3, f2: float) -> wp.mat33:
+    """Orthonormal rows spanning the held contact normals (zero rows for none)."""
+    e1 = n1 * f1
+    e2 = wp.vec3(0.0)
+    if f2 > 0.0:
+        r = n2 - e1 * wp.dot(n2, e1)
+        rl = wp.length(r)
+        if rl > 0.2:
+            e2 = r / rl
+    return wp.mat33(e1[0], e1[1], e1[2], e2[0], e2[1], e2[2], 0.0, 0.0, 0.0)
+
+
+@wp.func
+def claim_slot(
+    b_n: wp.array2d(dtype=wp.vec3),
+    b_f: wp.array2d(dtype=float),
+    b_pen: wp.array2d(dtype=float),
+    b_ci: wp.array2d(dtype=int),
+    s: int,
+    slot: int,
+    n: wp.vec3,
+    pen: float,
+    ci: int,
+):
+    """Keep the deepest contact of a body's slot."""
+    if pen > b_pen[s, slot]:
+        b_n[s, slot] = n
+        b_f[s, slot] = 1.0
+        b_pen[s, slot] = pen
+        b_ci[s, slot] = ci
+
+
+@wp.func
+def record_contact(
+    c_a: wp.array2d(dtype=int),
+    c_b: wp.array2d(dtype=int),
+    c_n: wp.array2d(dtype=wp.vec3),
+    c_lam: wp.array2d(dtype=float),
+    c_pen: wp.array2d(dtype=float),
+    c_vn: wp.array2d(dtype=float),
+    s: int,
+    ci: int,
+    a: int,
+    b: int,
+    n: wp.vec3,
+    lam: float,
+    pen: float,
+    vn: float,
+):
+    c_a[s, ci] = a
+    c_b[s, ci] = b
+    c_n[s, ci] = n
+    c_lam[s, ci] = lam
+    c_pen[s, ci] = pen
+    c_vn[s, ci] = vn
+
+
+@wp.func
+def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
+    """Keep rows/columns with m = 1, make the others identity rows. Kept rows get a compliance
+    of COMPLIANCE times their diagonal, so that a chain held by many contacts (more rows than
+    free coordinates) still has a unique, bounded solution."""
+    out = wp.spatial_matrix()
+    for r in range(6):
+        for c in range(6):
+            out[r, c] = d[r, c] * m[r] * m[c]
+        out[r, r] = out[r, r] * (1.0 + COMPLIANCE) + (1.0 - m[r])
+    return out
+
+
+@wp.func
+def mask_rows_cols(
+    bm: wp.spatial_matrix, mr: wp.spatial_vector, mc: wp.spatial_vector
+) -> wp.spatial_matrix:
+    out = wp.spatial_matrix()
+    for r in range(6):
+        for c in range(6):
+            out[r, c] = bm[r, c] * mr[r] * mc[c]
+    return out
+
+
+@wp.func
+def rotate_by(q: wp.quat, dtheta: wp.vec3) -> wp.quat:
+    """First-order XPBD orientation update by a small world-frame rotation vector (rad)."""
+    dq = wp.quat(dtheta[0], dtheta[1], dtheta[2], 0.0) * q
+    return wp.normalize(
+        wp.quat(q[0] + 0.5 * dq[0], q[1] + 0.5 * dq[1], q[2] + 0.5 * dq[2], q[3] + 0.5 * dq[3])
+    )
+
+
+@wp.func
+def joint_angles(qa: wp.quat, qb: wp.quat) -> wp.vec2:
+    """(horizontal, vertical) Cardan angles of the relative rotation R_a^T R_b = Rz(h) Ry(v)."""
+    d = wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
+    return wp.vec2(wp.atan2(d[1], d[0]), wp.atan2(-d[2], wp.sqrt(d[0] * d[0] + d[1] * d[1])))
+
+
+@wp.func
+def clamp_angle(a: float, lim: float) -> float:
+    """Desired angle made safe: non-finite -> 0, then clamped to +-lim."""
+    if not wp.isfinite(a):
+        return 0.0
+    return wp.clamp(a, -lim, lim)
+
+
+@wp.func
+def box_contact(c: wp.vec3, r: float, lo: wp.vec3, hi: wp.vec3) -> wp.vec4:
+    """Sphere (centre c, radius r) against an AABB: (normal out of the box, penetration);
+    penetration <= 0 means no contact."""
+    cp = wp.vec3(
+        wp.clamp(c[0], lo[0], hi[0]), wp.clamp(c[1], lo[1], hi[1]), wp.clamp(c[2], lo[2], hi[2])
+    )
+    d = c - cp
+    d2 = wp.dot(d, d)
+    if d2 > r * r:
+        return wp.vec4(0.0, 0.0, 1.0, -1.0)
+    if d2 > 1.0e-12:
+        dist = wp.sqrt(d2)
+        n = d / dist
+        return wp.vec4(n[0], n[1], n[2], r - dist)
+    # centre inside the box: push out through the nearest face
+    best = c[0] - lo[0]
+    n = wp.vec3(-1.0, 0.0, 0.0)
+    if hi[0] - c[0] < best:
+        best = hi[0] - c[0]
+        n = wp.vec3(1.0, 0.0, 0.0)
+    if c[1] - lo[1] < best:
+        best = c[1] - lo[1]
+        n = wp.vec3(0.0, -1.0, 0.0)
+    if hi[1] - c[1] < best:
+        best = hi[1] - c[1]
+        n = wp.vec3(0.0, 1.0, 0.0)
+    if c[2] - lo[2] < best:
+        best = c[2] - lo[2]
+        n = wp.vec3(0.0, 0.0, -1.0)
+    if hi[2] - c[2] < best:
+        best = hi[2] - c[2]
+        n = wp.vec3(0.0, 0.0, 1.0)
+    return wp.vec4(n[0], n[1], n[2], r + best)
+
+
+@wp.kernel
+def simulate_snakes(
+    angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
+    dead: wp.array(dtype=int),  # [joints] 1 = actuators dead (limp)
+    box_lo: wp.array(dtype=wp.vec3),  # [n_boxes] min corners (m)
+    box_hi: wp.array(dtype=wp.vec3),  # [n_boxes] max corners (m)
+    n_boxes: int,
+    n_seg: int,
+    n_steps: int,
+    substeps: int,
+    radius: float,
+    mass: float,
+    limit: float,
+    tau_max: float,
+    gain: float,
+    mu_s: float,
+    mu_d: float,
+    restitution: float,
+    gravity: float,
+    dt_control: float,
+    drop_height: float,
+    record_segments: int,
+    offset: int,
+    # scratch state [pop, n_seg]
+    xs: wp.array2d(dtype=wp.vec3),
+    qs: wp.array2d(dtype=wp.quat),
+    vs: wp.array2d(dtype=wp.vec3),
+    ws: wp.array2d(dtype=wp.vec3),
+    xps: wp.array2d(dtype=wp.vec3),
+    qps: wp.array2d(dtype=wp.quat),
+    lam_acc: wp.array2d(dtype=float),  # [pop, 2 * joints] motor lambda this substep
+    # held contacts [pop, 2 * n_seg]: slot 2i static (ground, boxes), 2i+1 self contact
+    b_n: wp.array2d(dtype=wp.vec3),  # normal, pointing at body i
+    b_f: wp.array2d(dtype=float),  # 1 while the contact holds the body
+    b_pen: wp.array2d(dtype=float),  # its depth
+    b_ci: wp.array2d(dtype=int),  # its index in the contact list
+    b_e: wp.array2d(dtype=wp.mat33),  # [pop, n_seg] orthonormal blocked directions
+    # scratch of the chain solve [pop, joints]
+    j_ra: wp.array2d(dtype=wp.vec3),  # attachment offsets of the joint's two bodies
+    j_rb: wp.array2d(dtype=wp.vec3),
+    j_g: wp.array2d(dtype=wp.mat33),  # gradients of (twist, horizontal, vertical)
+    j_d: wp.array2d(dtype=wp.spatial_matrix),
+    j_b: wp.array2d(dtype=wp.spatial_matrix),
+    j_l: wp.array2d(dtype=wp.spatial_matrix),  # Cholesky factors of the eliminated blocks
+    j_x: wp.array2d(dtype=wp.spatial_matrix),  # L_{j-1}^-1 B_j
+    j_c: wp.array2d(dtype=wp.spatial_vector),
+    j_y: wp.array2d(dtype=wp.spatial_vector),
+    j_lam: wp.array2d(dtype=wp.spatial_vector),
+    j_mask: wp.array2d(dtype=wp.spatial_vector),
+    j_fix: wp.array2d(dtype=wp.spatial_vector),
+    j_ang: wp.array2d(dtype=wp.vec2),
+    j_kind: wp.array2d(dtype=wp.vec2),
+    j_sat: wp.array2d(dtype=wp.vec2),  # sign of a motor saturated in the last substep, or 0
+    # scratch contacts [pop, n_seg * CONTACTS_PER_SEGMENT]
+    c_a: wp.array2d(dtype=int),
+    c_b: wp.array2d(dtype=int),
+    c_n: wp.array2d(dtype=wp.vec3),
+    c_lam: wp.array2d(dtype=float),
+    c_vn: wp.array2d(dtype=float),
+    c_pen: wp.array2d(dtype=float),
+    # outputs
+    com: wp.array2d(dtype=wp.vec3),  # [pop, steps+1]
+    segs: wp.array3d(dtype=wp.vec3),  # [pop, steps+1, n_seg] when record_segments
+    energy: wp.array2d(dtype=float),  # [pop, steps+1] J
+    max_pen: wp.array(dtype=float),  # [pop] m
+    max_excess: wp.array(dtype=float),  # [pop] rad
+    max_speed: wp.array(dtype=float),  # [pop] m/s
+):
+    s = wp.tid() + offset
+    h = dt_control / float(substeps)
+    inv_h = 1.0 / h
+    inv_m = 1.0 / mass
+    inertia = 0.4 * mass * radius * radius
+    inv_i = 1.0 / inertia
+    n_joints = n_seg - 1
+    cap = n_seg * CONTACTS_PER_SEGMENT
+    ez = wp.vec3(0.0, 0.0, 1.0)
+    # generalised inverse masses of a point on the surface for a tangential / any direction
+    w_tan = inv_m + radius * radius * inv_i
+    lam_motor_max = tau_max * h * h
+    rest_v = 2.0 * gravity * h  # below this approach speed contacts do not bounce
+    two_r = 2.0 * radius
+
+    for i in range(n_seg):
+        xs[s, i] = wp.vec3((0.5 * float(n_seg - 1) - float(i)) * two_r, 0.0, radius + drop_height)
+        qs[s, i] = wp.quat_identity()
+        vs[s, i] = wp.vec3(0.0)
+        ws[s, i] = wp.vec3(0.0)
+
+    pen_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+    excess_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+    speed_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+
+    for step in range(n_steps + 1):
+        # ---- diagnostics and recording at the control-step boundary
+        csum = wp.vec3(0.0)
+        e_sum = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        for i in range(n_seg):
+            x = xs[s, i]
+            v = vs[s, i]
+            w = ws[s, i]
+            csum = csum + x
+            e_sum = (
+                e_sum
+                + 0.5 * mass * wp.dot(v, v)
+                + 0.5 * inertia * wp.dot(w, w)
+                + mass * gravity * x[2]
+            )
+            speed_worst = wp.max(speed_worst, wp.length(v))
+            pen_worst = wp.max(pen_worst, radius - x[2])
+            for k in range(n_boxes):
+                bc = box_contact(x, radius, box_lo[k], box_hi[k])
+                pen_worst = wp.max(pen_worst, bc[3])
+            for k in range(i + 3, n_seg):
+                pen_worst = wp.max(pen_worst, two_r - wp.length(x - xs[s, k]))
+            if record_segments != 0:
+                segs[s, step, i] = x
+        com[s, step] = csum / float(n_seg)
+        energy[s, step] = e_sum
+        for j in range(n_joints):
+            ang = joint_angles(qs[s, j], qs[s, j + 1])
+            excess_worst = wp.max(excess_worst, wp.abs(ang[0]) - limit)
+            excess_worst = wp.max(excess_worst, wp.abs(ang[1]) - limit)
+        if step == n_steps:
+            break
+
+        for sub in range(substeps):
+            # ---- predict
+            lo = wp.vec3(1.0e30)
+            hi = wp.vec3(-1.0e30)
+            for i in range(n_seg):
+                xps[s, i] = xs[s, i]
+                qps[s, i] = qs[s, i]
+                v = vs[s, i] - wp.vec3(0.0, 0.0, gravity * h)
+                vs[s, i] = v
+                x = xs[s, i] + v * h
+                xs[s, i] = x
+                qs[s, i] = rotate_by(qs[s, i], ws[s, i] * h)
+                lo = wp.min(lo, x)
+                hi = wp.max(hi, x)
+            lo = lo - wp.vec3(radius)
+            hi = hi + wp.vec3(radius)
+
+            # ---- contacts, position pass (friction acts in the velocity pass). Each body remembers its
+            # deepest static contact (slot 0) and deepest self contact (slot 1): the chain solve
+            # below may not move it along those normals, so joints and contacts do not fight.
+            nc = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+            for i in range(2 * n_seg):
+                b_f[s, i] = 0.0
+                b_pen[s, i] = 0.0
+            for i in range(n_seg):
+                x = xs[s, i]
+                pen = radius - x[2]
+                if pen > 0.0 and nc < cap:
+                    claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i, ez, pen, nc)
+                    r = ez * (-radius)
+                    record_contact(
+                        c_a,
+                        c_b,
+                        c_n,
+                        c_lam,
+                        c_pen,
+                        c_vn,
+                        s,
+                        nc,
+                        i,
+                        -1,
+                        ez,
+                        pen * mass,
+                        pen,
+                        wp.dot(vs[s, i] + wp.cross(ws[s, i], r), ez),
+                    )
+                    nc += 1
+                    xs[s, i] = x + ez * pen
+            for k in range(n_boxes):
+                blo = box_lo[k]
+                bhi = box_hi[k]
+                if blo[0] > hi[0] or blo[1] > hi[1] or blo[2] > hi[2]:
+                    continue
+                if bhi[0] < lo[0] or bhi[1] < lo[1] or bhi[2] < lo[2]:
+                    continue
+                for i in range(n_seg):
+                    x = xs[s, i]
+                    bc = box_contact(x, radius, blo, bhi)
+                    pen = bc[3]
+                    if pen > 0.0 and nc < cap:
+                        n = wp.vec3(bc[0], bc[1], bc[2])
+                        claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i, n, pen, nc)
+                        r = n * (-radius)
+                        record_contact(
+                            c_a,
+                            c_b,
+                            c_n,
+                            c_lam,
+                            c_pen,
+                            c_vn,
+                            s,
+                            nc,
+                            i,
+                            -1,
+                            n,
+                            pen * mass,
+                            pen,
+                            wp.dot(vs[s, i] + wp.cross(ws[s, i], r), n),
+                        )
+                        nc += 1
+                        xs[s, i] = x + n * pen
+            for i in range(n_seg):
+                for k in range(i + 3, n_seg):
+                    xa = xs[s, i]
+                    xb = xs[s, k]
+                    dlt = xa - xb
+                    d2 = wp.dot(dlt, dlt)
+                    if d2 < two_r * two_r and d2 > 1.0e-12 and nc < cap:
+                        d = wp.sqrt(d2)
+                        n = dlt / d
+                        pen = two_r - d
+                        ra = n * (-radius)
+                        rb = n * radius
+                        lam_n = pen * 0.5 * mass
+                        claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i + 1, n, pen, nc)
+                        claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * k + 1, -n, pen, nc)
+                        vrel = (vs[s, i] + wp.cross(ws[s, i], ra)) - (
+                            vs[s, k] + wp.cross(ws[s, k], rb)
+                        )
+                        record_contact(
+                            c_a,
+                            c_b,
+                            c_n,
+                            c_lam,
+                            c_pen,
+                            c_vn,
+                            s,
+                            nc,
+                            i,
+                            k,
+                            n,
+                            lam_n,
+                            pen,
+                            wp.dot(vrel, n),
+                        )
+                        nc += 1
+                        xs[s, i] = xa + n * (0.5 * pen)
+                        xs[s, k] = xb - n * (0.5 * pen)
+
+            # ---- joints: attachment, twist, motors and limits of the whole chain, solved directly
+            for j in range(n_joints * 2):
+                lam_acc[s, j] = 0.0
+            for j in range(n_joints):
+                a = j
+                b = j + 1
+                qa = qs[s, a]
+                qb = qs[s, b]
+                ra = wp.quat_rotate(qa, wp.vec3(-radius, 0.0, 0.0))
+                rb = wp.quat_rotate(qb, wp.vec3(radius, 0.0, 0.0))
+                att = (xs[s, a] + ra) - (xs[s, b] + rb)
+                ang3 = cardan_angles(qa, qb)
+                g = cardan_rows(qa, ang3)
+                ang = wp.vec2(ang3[0], ang3[1])
+                c = wp.spatial_vector(att[0], att[1], att[2], ang3[2], 0.0, 0.0)
+                mask = wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 0.0, 0.0)
+                fix = wp.spatial_vector()
+                kind = wp.vec2(KIND_FREE, KIND_FREE)
+                if dead[j] == 0:
+                    # ODE-style motor: joint speed gain*(desired - angle at substep start)
+                    ang0 = joint_angles(qps[s, a], qps[s, b])
+                    sat = j_sat[s, j]
+                    for k in range(2):
+                        desired = clamp_angle(angles[s, step, j, k], limit)
+                        target = wp.clamp(ang0[k] + gain * (desired - ang0[k]) * h, -limit, limit)
+                        c[4 + k] = ang[k] - target
+                        if sat[k] != 0.0:
+                            # saturated in the last substep: start from full torque
+                            kind[k] = KIND_FORCE
+                            fix[4 + k] = sat[k] * lam_motor_max
+                        else:
+                            mask[4 + k] = 1.0
+                            kind[k] = KIND_MOTOR
+                else:
+                    for k in range(2):
+                        if wp.abs(ang[k]) > limit:
+                            c[4 + k] = ang[k] - wp.sign(ang[k]) * limit
+                            mask[4 + k] = 1.0
+                            kind[k] = KIND_LIMIT
+                j_ra[s, j] = ra
+                j_rb[s, j] = rb
+                # rows in the order of the constraint vector: twist, horizontal, vertical
+                j_g[s, j] = wp.matrix_from_rows(
+                    wp.vec3(g[2, 0], g[2, 1], g[2, 2]),
+                    wp.vec3(g[0, 0], g[0, 1], g[0, 2]),
+                    wp.vec3(g[1, 0], g[1, 1], g[1, 2]),
+                )
+                j_c[s, j] = c
+                j_mask[s, j] = mask
+                j_fix[s, j] = fix
+                j_ang[s, j] = ang
+                j_kind[s, j] = kind
+            # J W J^T; a body held by a contact cannot move along its normal
+            for i in range(n_seg):
+                b_e[s, i] = blocked_basis(
+                    b_n[s, 2 * i], b_f[s, 2 * i], b_n[s, 2 * i + 1], b_f[s, 2 * i + 1]
+                )
+            for j in range(n_joints):
+                chain_gram(j_ra, j_rb, j_g, b_e, j_d, j_b, s, j, inv_m, inv_i)
+            start = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+            for sweep in range(SWEEPS):
+                # block Cholesky of the tridiagonal J W J^T dlam = -C, from joint `start` on
+                # (rows before it are unchanged); rows that are free or force-limited are
+                # identity rows carrying their fixed lambda
+                for j in range(start, n_joints):
+                    m = j_mask[s, j]
+                    f = j_fix[s, j]
+                    af = j_d[s, j] @ f
+                    if j > 0:
+                        af = af + wp.transpose(j_b[s, j]) @ j_fix[s, j - 1]
+                    if j < n_joints - 1:
+                        af = af + j_b[s, j + 1] @ j_fix[s, j + 1]
+                    rhs = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
+                    dm = mask_sym(j_d[s, j], m)
+                    if j > 0:
+                        xm = lower_solve_mat(
+                            j_l[s, j - 1], mask_rows_cols(j_b[s, j], j_mask[s, j - 1], m)
+                        )
+                        j_x[s, j] = xm
+                        dm = gram_minus(dm, xm)
+                        rhs = rhs - wp.transpose(xm) @ j_y[s, j - 1]
+                    lj = cholesky66(dm)
+                    j_l[s, j] = lj
+                    j_y[s, j] = lower_solve(lj, rhs)
+                lam_next = wp.spatial_vector()
+                for jj in range(n_joints):
+                    j = n_joints - 1 - jj
+                    y = j_y[s, j]
+                    if j < n_joints - 1:
+                        y = y - j_x[s, j + 1] @ lam_next
+                    lam_next = upper_solve(j_l[s, j], y)
+                    j_lam[s, j] = lam_next
+                if sweep == SWEEPS - 1:
+                    break
+                # active set: motor torque limits, then angle limits of unpowered axes
+                start = n_joints
+                for j in range(n_joints):
+                    lam = j_lam[s, j]
+                    kind = j_kind[s, j]
+                    mask = j_mask[s, j]
+                    fix = j_fix[s, j]
+                    c = j_c[s, j]
+                    ang = j_ang[s, j]
+                    dc = j_d[s, j] @ lam
+                    if j > 0:
+                        dc = dc + wp.transpose(j_b[s, j]) @ j_lam[s, j - 1]
+                    if j < n_joints - 1:
+                        dc = dc + j_b[s, j + 1] @ j_lam[s, j + 1]
+                    changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                    for k in range(2):
+                        row = 4 + k
+                        if kind[k] == KIND_MOTOR:
+                            acc = lam_acc[s, 2 * j + k]
+                            if wp.abs(acc + lam[row]) > lam_motor_max:
+                                kind[k] = KIND_FORCE
+                                mask[row] = 0.0
+                                fix[row] = wp.sign(acc + lam[row]) * lam_motor_max - acc
+                                changed = 1
+                        elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[row]) > 0.0:
+                            # full torque would carry the joint past its servo target
+                            kind[k] = KIND_MOTOR
+                            mask[row] = 1.0
+                            fix[row] = 0.0
+                            changed = 1
+                        elif kind[k] != KIND_LIMIT:
+                            pred = ang[k] + dc[row]
+                            if wp.abs(pred) > limit:
+                                kind[k] = KIND_LIMIT
+                                mask[row] = 1.0
+                                fix[row] = 0.0
+                                c[row] = ang[k] - wp.sign(pred) * limit
+                                changed = 1
+                    if changed != 0:
+                        j_kind[s, j] = kind
+                        j_mask[s, j] = mask
+                        j_fix[s, j] = fix
+                        j_c[s, j] = c
+                        start = wp.min(start, wp.max(j - 1, 0))
+                # a contact that the joints would pull away from lets go
+                for i in range(n_seg):
+                    if b_f[s, 2 * i] + b_f[s, 2 * i + 1] > 0.0:
+                        pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                        pull = wp.vec3(pi[0], pi[1], pi[2])
+                        released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                        for sl in range(2):
+                            if b_f[s, 2 * i + sl] > 0.0 and wp.dot(pull, b_n[s, 2 * i + sl]) > 0.0:
+                                b_f[s, 2 * i + sl] = 0.0
+                                released = 1
+                        if released != 0:
+                            b_e[s, i] = blocked_basis(
+                                b_n[s, 2 * i], b_f[s, 2 * i], b_n[s, 2 * i + 1], b_f[s, 2 * i + 1]
+                            )
+                            if i > 0:
+                                chain_gram(j_ra, j_rb, j_g, b_e, j_d, j_b, s, i - 1, inv_m, inv_i)
+                            if i < n_joints:
+                                chain_gram(j_ra, j_rb, j_g, b_e, j_d, j_b, s, i, inv_m, inv_i)
+                            start = wp.min(start, wp.max(i - 1, 0))
+                if start == n_joints:
+                    break
+            for i in range(n_seg):
+                imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                dx = wp.vec3(imp[0], imp[1], imp[2])
+                # held contacts take the normal push of the joints: it adds to their normal force
+                for sl in range(2):
+                    if b_f[s, 2 * i + sl] > 0.0:
+                        ci = b_ci[s, 2 * i + sl]
+                        push = -wp.dot(dx, b_n[s, 2 * i + sl])
+                        if sl == 0 or c_a[s, ci] == i:
+                            c_lam[s, ci] = c_lam[s, ci] + wp.max(push, 0.0)
+                eb = b_e[s, i]
+                dx = dx - wp.transpose(eb) @ (eb @ dx)
+                xs[s, i] = xs[s, i] + dx * inv_m
+                qs[s, i] = rotate_by(qs[s, i], wp.vec3(imp[3], imp[4], imp[5]) * inv_i)
+            for j in range(n_joints):
+                lam = j_lam[s, j]
+                lam_acc[s, 2 * j] = lam_acc[s, 2 * j] + lam[4]
+                lam_acc[s, 2 * j + 1] = lam_acc[s, 2 * j + 1] + lam[5]
+                kind = j_kind[s, j]
+                sat = wp.vec2(0.0, 0.0)
+                for k in range(2):
+                    if kind[k] == KIND_FORCE:
+                        sat[k] = wp.sign(lam_acc[s, 2 * j + k])
+                j_sat[s, j] = sat
+
+            # ---- static friction against the ground and boxes, after the joints have moved the
+            # bodies: a contact point that slid less than the static cone allows is put back
+            # (Mueller et al. 2020, eq. 29), with the normal force including the joints' push
+            for ci in range(nc):
+                if c_b[s, ci] < 0:
+                    i = c_a[s, ci]
+                    n = c_n[s, ci]
+                    r = n * (-radius)
+                    x = xs[s, i]
+                    q = qs[s, i]
+                    dp = material_shift(x, q, xps[s, i], qps[s, i], r)
+                    dpt = dp - n * wp.dot(dp, n)
+                    if wp.length(dpt) / w_tan < mu_s * c_lam[s, ci]:
+                        p = dpt * (-1.0 / w_tan)
+                        xs[s, i] = x + p * inv_m
+                        qs[s, i] = rotate_by(q, wp.cross(r, p) * inv_i)
+
+            # ---- velocities from positions
+            for i in range(n_seg):
+                vs[s, i] = (xs[s, i] - xps[s, i]) * inv_h
+                dq = qs[s, i] * wp.quat_inverse(qps[s, i])
+                w = wp.vec3(dq[0], dq[1], dq[2]) * (2.0 * inv_h)
+                if dq[3] < 0.0:
+                    w = -w
+                ws[s, i] = w
+
+            # ---- velocity pass: dynamic friction and restitution
+            for ci in range(nc):
+                a = c_a[s, ci]
+                b = c_b[s, ci]
+                n = c_n[s, ci]
+                ra = n * (-radius)
+                rb = n * radius
+                va = vs[s, a]
+                wa = ws[s, a]
+                vrel = va + wp.cross(wa, ra)
+                scale = float(1.0)  # static: one body  # noqa: UP018
+                vb = wp.vec3(0.0)
+                wb = wp.vec3(0.0)
+                if b >= 0:
+                    vb = vs[s, b]
+                    wb = ws[s, b]
+                    vrel = vrel - (vb + wp.cross(wb, rb))
+                    scale = 2.0
+                vn = wp.dot(vrel, n)
+                vt = vrel - n * vn
+                vtl = wp.length(vt)
+                p = wp.vec3(0.0)
+                if vtl > 1.0e-9:
+                    jt = vtl / (scale * w_tan)  # sticks if the static cone allows it
+                    if jt > mu_s * c_lam[s, ci] * inv_h:
+                        jt = wp.min(jt, mu_d * c_lam[s, ci] * inv_h)
+                    p = vt * (-jt / vtl)
+                vn_pre = c_vn[s, ci]
+                vn_target = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+                if vn_pre < -rest_v:
+                    vn_target = -restitution * vn_pre
+                dvn = vn_target - vn
+                if dvn < 0.0:
+                    # remove only the separation speed the penetration fix itself created
+                    dvn = -wp.min(-dvn, c_pen[s, ci] * inv_h)
+                p = p + n * (dvn / (scale * inv_m))
+                vs[s, a] = va + p * inv_m
+                ws[s, a] = wa + wp.cross(ra, p) * inv_i
+                if b >= 0:
+                    vs[s, b] = vb - p * inv_m
+                    ws[s, b] = wb - wp.cross(rb, p) * inv_i
+
+    max_pen[s] = pen_worst
+    max_excess[s] = excess_worst
+    max_speed[s] = speed_worst

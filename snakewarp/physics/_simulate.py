@@ -1,0 +1,221 @@
+"""Host side of the physics: validates inputs, allocates, launches one kernel for the population."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import threading
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import warp as wp
+
+from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, simulate_snakes
+from snakewarp.scene import Scene
+from snakewarp.snake import SnakeConfig
+
+__all__ = ["Rollout", "simulate"]
+
+_LOCK = threading.Lock()
+#: tests set this to check that the GPU's transposed scratch layout gives the same result on CPU
+_COALESCE_ON_CPU = False
+_LOADED: set[str] = set()
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Result of one ``simulate`` call for a population of ``pop`` snakes.
+
+    com: float32 [pop, steps+1, 3] centre of mass (m) at each control step, index 0 = start.
+    segments: float32 [pop, steps+1, n_segments, 3] sphere centres (m), or None unless recorded.
+    energy_j: float32 [pop, steps+1] kinetic + gravitational potential energy (J).
+    max_penetration_m: float32 [pop] deepest overlap with ground, boxes or own segments seen
+        at the control-step samples (m).
+    max_joint_excess_rad: float32 [pop] worst |joint angle| beyond the limit (rad), same samples.
+    max_speed_m_s: float32 [pop] fastest sphere centre at the samples (m/s).
+    """
+
+    com: np.ndarray
+    segments: np.ndarray | None
+    energy_j: np.ndarray
+    max_penetration_m: np.ndarray
+    max_joint_excess_rad: np.ndarray
+    max_speed_m_s: np.ndarray
+
+
+def _ensure_loaded(device: str) -> None:
+    with _LOCK:
+        if device not in _LOADED:
+            wp.load_module(module="snakewarp.physics._kernels", device=device)
+            _LOADED.add(device)
+
+
+def simulate(
+    angles: np.ndarray,
+    snake: SnakeConfig | None = None,
+    scene: Scene | None = None,
+    device: str = "cpu",
+    record: Literal["com", "segments"] = "com",
+    dead_joints: tuple[int, ...] | list[int] = (),
+    drop_height_m: float = 0.0,
+    threads: int | None = None,
+) -> Rollout:
+    """Simulate a population of snakes for ``steps = angles.shape[1]`` control steps.
+
+    angles: [pop, steps, n_joints, 2] desired joint angles (rad); [..., 0] horizontal (about the
+        vertical axis), [..., 1] vertical. Non-finite values count as 0; all are clamped to
+        +-snake.joint_limit_rad and held for each control step of snake.dt_control_s.
+    dead_joints: joint indices (0 = next to the head) whose actuators are dead: limp, limits kept.
+    drop_height_m: the straight initial pose is lifted by this much above resting on the ground.
+    threads: CPU only, how many host threads share the population (default os.cpu_count()).
+    Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
+    """
+    snake = SnakeConfig() if snake is None else snake
+    scene = Scene.flat() if scene is None else scene
+    a = np.asarray(angles)
+    if a.ndim != 4 or a.shape[2] != snake.n_joints or a.shape[3] != 2:
+        raise ValueError(
+            f"simulate: angles must have shape [pop, steps, {snake.n_joints}, 2], got {a.shape}"
+        )
+    pop, steps = int(a.shape[0]), int(a.shape[1])
+    if pop < 1 or steps < 1:
+        raise ValueError(f"simulate: need pop >= 1 and steps >= 1, got shape {a.shape}")
+    if record not in ("com", "segments"):
+        raise ValueError(f"simulate: record must be 'com' or 'segments', got {record!r}")
+    dead = np.zeros(snake.n_joints, dtype=np.int32)
+    for j in dead_joints:
+        if not 0 <= int(j) < snake.n_joints:
+            raise ValueError(f"simulate: dead joint {j} outside 0..{snake.n_joints - 1}")
+        dead[int(j)] = 1
+    a = np.ascontiguousarray(a, dtype=np.float32)
+    boxes = np.asarray(scene.boxes, dtype=np.float32).reshape(-1, 2, 3)
+    n_boxes = boxes.shape[0]
+    # Warp arrays must not be empty-shaped in a launch; a dummy box is never looked at (n_boxes=0)
+    box_pad = boxes if n_boxes else np.zeros((1, 2, 3), np.float32)
+
+    device = str(wp.get_device(device))
+    _ensure_loaded(device)
+    n = snake.n_segments
+    cap = n * CONTACTS_PER_SEGMENT
+    rec = record == "segments"
+
+    def z(shape, dtype):
+        return wp.zeros(shape, dtype=dtype, device=device)
+
+    # Scratch rows are per snake ([pop, k]). On a GPU neighbouring threads are neighbouring
+    # snakes, so the arrays are stored [k, pop] and viewed transposed: loads coalesce. On CPU a
+    # thread walks one snake, which wants that snake's row contiguous.
+    coalesce = not wp.get_device(device).is_cpu or _COALESCE_ON_CPU
+
+    def scratch_array(shape, dtype):
+        if coalesce:
+            return wp.zeros((shape[1], shape[0]), dtype=dtype, device=device).transpose()
+        return z(shape, dtype)
+
+    d_angles = wp.array(a, dtype=float, device=device)
+    d_dead = wp.array(dead, dtype=int, device=device)
+    d_lo = wp.array(np.ascontiguousarray(box_pad[:, 0]), dtype=wp.vec3, device=device)
+    d_hi = wp.array(np.ascontiguousarray(box_pad[:, 1]), dtype=wp.vec3, device=device)
+    scratch = [
+        scratch_array((pop, n), wp.vec3),
+        scratch_array((pop, n), wp.quat),
+        scratch_array((pop, n), wp.vec3),
+        scratch_array((pop, n), wp.vec3),
+        scratch_array((pop, n), wp.vec3),
+        scratch_array((pop, n), wp.quat),
+        scratch_array((pop, 2 * snake.n_joints), float),
+        scratch_array((pop, 2 * n), wp.vec3),
+        scratch_array((pop, 2 * n), float),
+        scratch_array((pop, 2 * n), float),
+        scratch_array((pop, 2 * n), int),
+        scratch_array((pop, n), wp.mat33),
+        scratch_array((pop, snake.n_joints), wp.vec3),
+        scratch_array((pop, snake.n_joints), wp.vec3),
+        scratch_array((pop, snake.n_joints), wp.mat33),
+        *[scratch_array((pop, snake.n_joints), wp.spatial_matrix) for _ in range(4)],
+        *[scratch_array((pop, snake.n_joints), wp.spatial_vector) for _ in range(5)],
+        scratch_array((pop, snake.n_joints), wp.vec2),
+        scratch_array((pop, snake.n_joints), wp.vec2),
+        scratch_array((pop, snake.n_joints), wp.vec2),
+        scratch_array((pop, cap), int),
+        scratch_array((pop, cap), int),
+        scratch_array((pop, cap), wp.vec3),
+        scratch_array((pop, cap), float),
+        scratch_array((pop, cap), float),
+        scratch_array((pop, cap), float),
+    ]
+    d_com = z((pop, steps + 1), wp.vec3)
+    d_segs = z((pop, steps + 1, n) if rec else (1, 1, 1), wp.vec3)
+    d_energy = z((pop, steps + 1), float)
+    d_pen = z(pop, float)
+    d_exc = z(pop, float)
+    d_speed = z(pop, float)
+
+    def args(offset: int) -> list:
+        return [
+            d_angles,
+            d_dead,
+            d_lo,
+            d_hi,
+            n_boxes,
+            n,
+            steps,
+            snake.substeps,
+            snake.radius_m,
+            snake.mass_kg,
+            snake.joint_limit_rad,
+            snake.max_torque_nm,
+            snake.servo_gain_per_s,
+            snake.friction_static,
+            snake.friction_dynamic,
+            snake.restitution,
+            snake.gravity_m_s2,
+            snake.dt_control_s,
+            float(drop_height_m),
+            int(rec),
+            offset,
+            *scratch,
+            d_com,
+            d_segs,
+            d_energy,
+            d_pen,
+            d_exc,
+            d_speed,
+        ]
+
+    if wp.get_device(device).is_cpu:
+        n_threads = max(1, min(pop, threads or os.cpu_count() or 1))
+        bounds = np.linspace(0, pop, n_threads + 1).astype(int)
+        cmds = [
+            wp.launch(
+                simulate_snakes,
+                dim=int(hi - lo),
+                inputs=args(int(lo)),
+                device=device,
+                record_cmd=True,
+            )
+            for lo, hi in itertools.pairwise(bounds)
+            if hi > lo
+        ]
+        if len(cmds) == 1:
+            cmds[0].launch()
+        else:
+            # the compiled CPU kernel is called through ctypes, which releases the GIL
+            workers = [threading.Thread(target=c.launch) for c in cmds]
+            for t in workers:
+                t.start()
+            for t in workers:
+                t.join()
+    else:
+        wp.launch(simulate_snakes, dim=pop, inputs=args(0), device=device)
+        wp.synchronize_device(device)
+
+    return Rollout(
+        com=d_com.numpy().reshape(pop, steps + 1, 3).astype(np.float32),
+        segments=d_segs.numpy().reshape(pop, steps + 1, n, 3).astype(np.float32) if rec else None,
+        energy_j=d_energy.numpy().astype(np.float32),
+        max_penetration_m=d_pen.numpy().astype(np.float32),
+        max_joint_excess_rad=d_exc.numpy().astype(np.float32),
+        max_speed_m_s=d_speed.numpy().astype(np.float32),
+    )

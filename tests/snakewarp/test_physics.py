@@ -1,0 +1,277 @@
+"""Evidence that the Warp sphere-chain physics is right (issue 3), on the CPU backend.
+
+Trials are short (20-60 control steps) where the property allows it; tolerances are the ones
+stated in snakewarp/physics/README.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from snakewarp import gaits
+from snakewarp.physics import simulate
+from snakewarp.scene import Scene
+from snakewarp.snake import SnakeConfig
+
+PENETRATION_TOL_M = 0.005  # 10% of the sphere radius
+JOINT_LIMIT_TOL_RAD = 0.1  # under bang-bang tables; reference gaits stay within 0.02
+GAIT_LIMIT_TOL_RAD = 0.02
+
+
+def _extreme_tables(snake: SnakeConfig, rng: np.random.Generator, n: int) -> np.ndarray:
+    """Random, bang-bang, high-frequency bang-bang and out-of-range/NaN tables, in turn."""
+    lim, steps, joints = snake.joint_limit_rad, snake.n_steps, snake.n_joints
+    t = np.arange(steps)[:, None, None] * snake.dt_control_s
+    out = []
+    for k in range(n):
+        kind = k % 4
+        if kind == 0:
+            tab = rng.uniform(-lim, lim, (steps, joints, 2))
+        elif kind == 1:
+            tab = lim * np.sign(rng.uniform(-1, 1, (steps, joints, 2)))
+        elif kind == 2:
+            freq = rng.uniform(2.0, 10.0)  # up to the 10 Hz Nyquist rate of the 50 ms control
+            phase = rng.uniform(0, 2 * np.pi, (joints, 2))
+            tab = lim * np.sign(np.sin(2 * np.pi * freq * t + phase))
+        else:
+            tab = rng.uniform(-5.0, 5.0, (steps, joints, 2))
+            tab[rng.random(tab.shape) < 0.05] = np.nan
+            tab[rng.random(tab.shape) < 0.02] = np.inf
+        out.append(tab)
+    return np.stack(out).astype(np.float32)
+
+
+def _sidewinding(snake: SnakeConfig, waves: float, steps: int | None = None) -> np.ndarray:
+    """Upright serpenoid sidewinding (0.5 rad horizontal, 0.25 rad vertical, 1 s period)."""
+    return gaits.sidewinding(snake, waves=waves, period_s=1.0, amp_h=0.5, amp_v=0.25, steps=steps)
+
+
+def _fitness(rollout, snake: SnakeConfig) -> np.ndarray:
+    d = rollout.com[:, -1, :2] - rollout.com[:, 0, :2]
+    return 100.0 * np.linalg.norm(d, axis=1) / (2.0 * snake.body_length_m)
+
+
+def test_zero_angles_lie_still_for_the_whole_trial():
+    snake = SnakeConfig()
+    r = simulate(gaits.zero(snake)[None], snake)
+    assert r.com.shape == (1, snake.n_steps + 1, 3)
+    np.testing.assert_allclose(r.com[0, 0], [0.0, 0.0, snake.radius_m], atol=1e-6)
+    drift = np.linalg.norm(r.com[0] - r.com[0, 0], axis=1).max()
+    assert drift < 1e-3
+
+
+def test_initial_pose_is_straight_along_x_head_at_plus_x():
+    snake = SnakeConfig(n_steps=1)
+    r = simulate(gaits.zero(snake, steps=1)[None], snake, record="segments")
+    seg = r.segments[0, 0]
+    assert seg.shape == (snake.n_segments, 3)
+    assert np.all(np.diff(seg[:, 0]) < 0)  # head (segment 0) at the +x end
+    np.testing.assert_allclose(np.diff(seg[:, 0]), -2 * snake.radius_m, atol=1e-6)
+    np.testing.assert_allclose(seg[:, 1:], [[0.0, snake.radius_m]] * snake.n_segments, atol=1e-6)
+
+
+def test_dropped_limp_spheres_come_to_rest_at_their_radius():
+    snake = SnakeConfig(n_segments=2, n_steps=40)
+    r = simulate(
+        np.zeros((1, 40, 1, 2), np.float32),
+        snake,
+        record="segments",
+        dead_joints=(0,),
+        drop_height_m=0.3,
+    )
+    z = r.segments[0, :, :, 2]
+    assert z[0].min() > 0.3  # it really started in the air
+    np.testing.assert_allclose(z[-1], snake.radius_m, atol=1e-3)
+    assert np.abs(np.diff(z[-5:], axis=0)).max() < 1e-4  # at rest, not bouncing
+
+
+def test_chain_dropped_onto_a_box_rests_on_its_top():
+    snake = SnakeConfig(n_steps=40)
+    top = 0.1
+    box = Scene("slab", np.array([[[-2.0, -1.0, 0.0], [2.0, 1.0, top]]]))
+    r = simulate(
+        gaits.zero(snake, steps=40)[None],
+        snake,
+        scene=box,
+        record="segments",
+        dead_joints=tuple(range(snake.n_joints)),
+        drop_height_m=0.2,
+    )
+    np.testing.assert_allclose(r.segments[0, -1, :, 2], top + snake.radius_m, atol=1e-3)
+    assert r.max_penetration_m[0] < PENETRATION_TOL_M
+
+
+@pytest.mark.parametrize("scene_name", ["flat", "challenging", "pen", "pile", "tunnel"])
+def test_nothing_penetrates_beyond_tolerance_in_motion(scene_name):
+    snake = SnakeConfig(n_steps=60)
+    tab = np.stack(
+        [
+            _sidewinding(snake, 1.5, steps=60),
+            gaits.rolling(snake, steps=60),
+            gaits.rectilinear(snake, steps=60),
+        ]
+    )
+    scene = Scene.by_name(scene_name, snake, seed=0)
+    r = simulate(tab, snake, scene=scene)
+    assert np.all(r.max_penetration_m < PENETRATION_TOL_M), r.max_penetration_m
+
+
+def test_coiling_snake_does_not_pass_through_itself():
+    snake = SnakeConfig(n_steps=30)
+    tab = np.zeros((1, 30, snake.n_joints, 2), np.float32)
+    tab[..., 0] = snake.joint_limit_rad  # 14 x 45 degrees: the chain must overlap itself
+    r = simulate(tab, snake, record="segments")
+    seg = r.segments[0, -1]
+    d = np.linalg.norm(seg[:, None] - seg[None], axis=-1)
+    i, k = np.triu_indices(snake.n_segments, 3)
+    assert d[i, k].min() > 2 * snake.radius_m - PENETRATION_TOL_M
+    assert r.max_penetration_m[0] < PENETRATION_TOL_M
+
+
+def test_joint_angles_stay_within_limits():
+    snake = SnakeConfig(n_steps=40)
+    ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
+    r = simulate(ref, snake)
+    assert r.max_joint_excess_rad.max() < GAIT_LIMIT_TOL_RAD
+    rng = np.random.default_rng(1)
+    r = simulate(_extreme_tables(snake, rng, 16), snake)
+    assert r.max_joint_excess_rad.max() < JOINT_LIMIT_TOL_RAD
+    limp = simulate(ref[:2], snake, dead_joints=tuple(range(snake.n_joints)), drop_height_m=0.5)
+    assert limp.max_joint_excess_rad.max() < JOINT_LIMIT_TOL_RAD
+
+
+def test_passive_chain_dropped_from_a_height_gains_no_energy():
+    snake = SnakeConfig(n_steps=40)
+    tab = gaits.zero(snake, steps=40)[None]
+    for scene in (Scene.flat(), Scene.pen(snake), Scene.challenging(snake, 0)):
+        r = simulate(
+            tab, snake, scene=scene, dead_joints=tuple(range(snake.n_joints)), drop_height_m=0.5
+        )
+        e = r.energy_j[0]
+        assert np.all(e[1:] <= e[0] * 1.005), (scene.name, e.max(), e[0])
+        assert e[-1] < e[0]  # the impact dissipated energy
+
+
+def test_mirror_gait_gives_mirror_motion():
+    snake = SnakeConfig(n_steps=60)
+    tab = np.stack(
+        [
+            _sidewinding(snake, 1.5, steps=60),
+            gaits.serpenoid(
+                snake,
+                amp_h=0.4,
+                amp_v=0.2,
+                waves_h=1.0,
+                waves_v=2.0,
+                period_s=0.8,
+                phase_v=0.3,
+                offset_h=0.1,
+                steps=60,
+            ),
+        ]
+    )
+    r = simulate(np.concatenate([tab, gaits.mirror(tab)]), snake, record="segments")
+    a, b = r.segments[:2], r.segments[2:].copy()
+    b[..., 1] *= -1.0
+    np.testing.assert_allclose(a, b, atol=1e-4)
+    assert np.abs(a[..., 1]).max() > 0.05  # the motion is not trivially symmetric
+
+
+def test_no_nan_or_runaway_for_random_and_extreme_tables():
+    snake = SnakeConfig(n_steps=30)
+    rng = np.random.default_rng(2)
+    r = simulate(_extreme_tables(snake, rng, 1024), snake)
+    assert np.isfinite(r.com).all() and np.isfinite(r.energy_j).all()
+    assert r.max_speed_m_s.max() < 10.0  # a 1.5 m robot with 2 N m servos
+    assert r.energy_j.max() < 100.0
+    assert r.max_penetration_m.max() < PENETRATION_TOL_M
+
+
+def test_extreme_tables_in_obstacle_scene_stay_finite():
+    snake = SnakeConfig(n_steps=30)
+    rng = np.random.default_rng(3)
+    r = simulate(_extreme_tables(snake, rng, 64), snake, scene=Scene.pile(snake, 0))
+    assert np.isfinite(r.com).all()
+    assert r.max_speed_m_s.max() < 10.0
+
+
+def test_same_inputs_give_bit_identical_output_on_any_thread_split():
+    snake = SnakeConfig(n_steps=30)
+    rng = np.random.default_rng(4)
+    tab = _extreme_tables(snake, rng, 7)
+    r1 = simulate(tab, snake, record="segments", threads=1)
+    r2 = simulate(tab, snake, record="segments", threads=2)
+    r3 = simulate(tab, snake, record="segments", threads=3)
+    assert np.array_equal(r1.segments, r2.segments)
+    assert np.array_equal(r1.segments, r3.segments)
+    assert np.array_equal(r1.com, simulate(tab, snake).com)
+    # one snake alone gives the same as inside a population
+    assert np.array_equal(simulate(tab[3:4], snake).com[0], r1.com[3])
+
+
+@pytest.mark.parametrize("waves", [1.5, 2.0])
+def test_sidewinding_travels_mostly_sideways(waves):
+    snake = SnakeConfig()
+    r = simulate(_sidewinding(snake, waves)[None], snake)
+    d = r.com[0, -1, :2] - r.com[0, 0, :2]
+    assert abs(d[1]) > 2.0 * abs(d[0]), d  # within ~27 degrees of the body's normal
+    assert _fitness(r, snake)[0] > 30.0
+
+
+def test_snake_with_all_actuators_dead_does_not_travel():
+    snake = SnakeConfig()
+    r = simulate(_sidewinding(snake, 1.5)[None], snake, dead_joints=tuple(range(snake.n_joints)))
+    d = np.linalg.norm(r.com[0] - r.com[0, 0], axis=1).max()
+    assert d < 0.01
+
+
+def test_damage_slows_the_snake():
+    snake = SnakeConfig(n_steps=80)
+    tab = _sidewinding(snake, 1.5, steps=80)[None]
+    healthy = _fitness(simulate(tab, snake), snake)[0]
+    damaged = _fitness(simulate(tab, snake, dead_joints=(1, 3, 5, 7, 9, 11, 13)), snake)[0]
+    assert damaged < healthy
+
+
+def test_stronger_servos_lift_more_segments():
+    """Statics: a 2 N m servo holds at most ~4 spheres straight out (0.12 N m * k^2)."""
+    snake = SnakeConfig(n_steps=30)
+    tab = np.zeros((2, 30, snake.n_joints, 2), np.float32)
+    tab[0, :, :2, 1] = 0.6
+    tab[1, :, :8, 1] = 0.6
+    r = simulate(tab, snake, record="segments")
+    head = r.segments[:, -1, 0, 2]
+    expected = snake.radius_m * (1 + 2 * math.sin(0.6) + math.sin(1.2))  # rigid 2-joint lift
+    assert abs(head[0] - expected) < 0.005
+    assert head[1] < 0.5  # 8 lifted joints are beyond the torque limit: no 1 m tall tower
+
+
+def test_api_shapes_and_errors():
+    snake = SnakeConfig(n_steps=5)
+    tab = np.zeros((3, 5, snake.n_joints, 2), np.float32)
+    r = simulate(tab, snake, record="segments")
+    assert r.com.shape == (3, 6, 3) and r.com.dtype == np.float32
+    assert r.segments.shape == (3, 6, snake.n_segments, 3)
+    assert r.energy_j.shape == (3, 6)
+    assert simulate(tab, snake).segments is None
+    with pytest.raises(ValueError, match="shape"):
+        simulate(tab[:, :, :3], snake)
+    with pytest.raises(ValueError, match="dead joint"):
+        simulate(tab, snake, dead_joints=(snake.n_joints,))
+    with pytest.raises(ValueError, match="record"):
+        simulate(tab, snake, record="everything")
+
+
+def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
+    """CUDA stores scratch rows transposed for coalescing; the same layout on CPU must agree."""
+    import snakewarp.physics._simulate as sim
+
+    snake = SnakeConfig(n_steps=20)
+    tab = _extreme_tables(snake, np.random.default_rng(5), 4)
+    contiguous = simulate(tab, snake, scene=Scene.pile(snake, 0), record="segments")
+    monkeypatch.setattr(sim, "_COALESCE_ON_CPU", True)
+    transposed = simulate(tab, snake, scene=Scene.pile(snake, 0), record="segments")
+    assert np.array_equal(contiguous.segments, transposed.segments)
