@@ -1,0 +1,67 @@
+"""CPU and CUDA give statistically the same fitness (floating-point order differs, so single
+chaotic gaits may not match bit for bit).
+
+    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0]
+
+Evaluates the same random genotypes of the snake grammar (ramped half-and-half, as an initial
+population) and the reference gaits on both devices and prints mean, median, rank correlation
+and the share of genotypes whose fitness agrees within 5 % (or 1 fitness point).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+import lpcsg  # noqa: E402
+from snakewarp.controller import angle_table  # noqa: E402
+from snakewarp.fitness import fitness  # noqa: E402
+from snakewarp.gaits import REFERENCE_GAITS  # noqa: E402
+from snakewarp.physics import simulate  # noqa: E402
+from snakewarp.snake import SnakeConfig  # noqa: E402
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    r = np.empty(len(x))
+    r[np.argsort(x, kind="stable")] = np.arange(len(x))
+    return r
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--population", type=int, default=200)
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    snake = SnakeConfig()
+    grammar = lpcsg.Grammar.from_file(ROOT / "grammars" / "snake.bnf")
+    rng = np.random.default_rng(args.seed)
+    trees = lpcsg.ramped_half_and_half(grammar, rng, args.population, 6, 12)
+    evolved = angle_table([lpcsg.phenotype(t) for t in trees], snake)
+    reference = np.stack([g(snake) for g in REFERENCE_GAITS.values()])
+    print(f"{'set':10s} {'n':>4s} {'mean cpu':>9s} {'mean gpu':>9s} {'med cpu':>8s} "
+          f"{'med gpu':>8s} {'rank corr':>9s} {'agree 5%':>9s} {'cpu s':>6s} {'gpu s':>6s}")
+    for name, table in (("random", evolved), ("reference", reference)):
+        out = {}
+        for dev in ("cpu", args.device):
+            simulate(table[:1], snake, device=dev)  # load kernels
+            t0 = time.perf_counter()
+            out[dev] = (fitness(simulate(table, snake, device=dev).com, snake),
+                        time.perf_counter() - t0)
+        (a, ta), (b, tb) = out["cpu"], out[args.device]
+        corr = np.corrcoef(_ranks(a), _ranks(b))[0, 1]
+        agree = np.mean(np.abs(a - b) <= np.maximum(1.0, 0.05 * np.abs(a)))
+        print(f"{name:10s} {len(a):4d} {a.mean():9.3f} {b.mean():9.3f} {np.median(a):8.3f} "
+              f"{np.median(b):8.3f} {corr:9.3f} {agree:9.1%} {ta:6.2f} {tb:6.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,102 @@
+"""Time the paper's Fig. 5 experiment (R runs x LMS and canonical, up to 40 generations x 200)
+with every run's population evaluated in one launch per generation, and report the effort ratio.
+
+    python bench/experiment.py [--device cuda:0 | --devices cuda:0,cuda:1] [--runs 10]
+
+Baseline measured in the same run: the first generation of all runs simulated one launch per
+run (what running the runs one after the other would cost), against the one batched launch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import lpcsg  # noqa: E402
+from lpcsg import stats  # noqa: E402
+from snakewarp.config import EvolveConfig, merge  # noqa: E402
+from snakewarp.evaluate import SnakeEvaluator  # noqa: E402
+from snakewarp.experiment import plan_experiment, run_local, spread  # noqa: E402
+from snakewarp.rundir import read_json  # noqa: E402
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--devices", default=None, help="comma-separated, one worker each")
+    ap.add_argument("--runs", type=int, default=10)
+    ap.add_argument("--population", type=int, default=200)
+    ap.add_argument("--generations", type=int, default=40)
+    ap.add_argument("--steps", type=int, default=180)
+    ap.add_argument("--name", default="fig5-any")
+    ap.add_argument("--out", default=None, help="keep the experiment here (default: temp)")
+    args = ap.parse_args(argv)
+    devices = args.devices.split(",") if args.devices else [args.device]
+    cfg = merge(EvolveConfig(), {"device": devices[0], "gp.population_size": args.population,
+                                 "gp.max_generations": args.generations,
+                                 "snake.n_steps": args.steps})
+    grammar_text = (ROOT / "grammars" / "snake.bnf").read_text()
+    grammar = lpcsg.Grammar.from_text(grammar_text)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(args.out or Path(tmp) / args.name)
+        specs = spread(plan_experiment(args.name, out, grammar_text, args.runs, cfg), devices)
+        # baseline: generation 0 of every run, one launch per run vs one launch for all
+        evs = {d: SnakeEvaluator(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, 0, d)
+               for d in devices}
+        pops = []
+        for s in specs:
+            engine = lpcsg.GPEngine(grammar, s.cfg.gp)
+            pops.append([lpcsg.phenotype(t) for t in engine.ask(engine.init(s.cfg.seed))])
+        ev0 = evs[devices[0]]
+        ev0(pops[0][:2])  # load kernels
+        t0 = time.perf_counter()
+        for p in pops:
+            ev0(p)
+        t_separate = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ev0([x for p in pops for x in p])
+        t_batched = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        run_local(specs)
+        total = time.perf_counter() - t0
+
+        curves, evals, gens = {}, {}, {}
+        for s in specs:
+            ckpt = read_json(Path(s.path) / "checkpoint.json")
+            v = s.cfg.gp.variant
+            curves.setdefault(v, []).append([h["best"] for h in ckpt["history"]])
+            evals.setdefault(v, []).append([h["evaluations"] for h in ckpt["history"]])
+            gens.setdefault(v, []).append(len(ckpt["history"]))
+
+    target, M, G = cfg.gp.target_fitness, args.population, args.generations + 1
+    print(f"\n{args.name}: {args.runs} runs x {list(curves)} on {','.join(devices)}, "
+          f"population {M}, up to {args.generations} generations, {args.steps}-step trials")
+    print(f"total wall time {total:.1f} s")
+    print(f"generation 0 of all {len(specs)} runs: {t_separate:.2f} s as {len(specs)} launches, "
+          f"{t_batched:.2f} s as one launch  (x{t_separate / t_batched:.1f})")
+    print(f"\n{'variant':10s} {'success':>8s} {'mean gens':>10s} {'I_min z=0.9':>12s} "
+          f"{'at gen':>7s} {'mean evals to success':>22s}")
+    effort = {}
+    for v, cs in curves.items():
+        P = stats.probability_of_success(cs, target, G)
+        i_min, i_star = stats.minimum_effort(P, M, 0.9)
+        mean_ev, n_succ = stats.mean_evaluations_to_success(evals[v], cs, target)
+        effort[v] = i_min
+        print(f"{v:10s} {n_succ:4d}/{len(cs):<3d} {sum(gens[v]) / len(cs):10.1f} "
+              f"{i_min:12.0f} {str(i_star):>7s} {mean_ev:22.0f}")
+    if {"lms", "canonical"} <= set(effort):
+        print(f"\neffort ratio canonical / LMS: "
+              f"{stats.effort_ratio(effort['canonical'], effort['lms']):.2f}  (paper: ~1.6)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
