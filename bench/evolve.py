@@ -53,6 +53,8 @@ def main(argv=None) -> int:
     ap.add_argument("--variant", default="lms")
     ap.add_argument("--baseline-trials", type=int, default=4,
                     help="MuJoCo CPU trials timed to estimate its cost (0 skips it)")
+    ap.add_argument("--mujoco-warp", action="store_true",
+                    help="on CUDA, also time one generation in MuJoCo Warp (slow to compile)")
     args = ap.parse_args(argv)
 
     cfg = merge(EvolveConfig(), {"device": args.device, "seed": args.seed,
@@ -91,7 +93,7 @@ def main(argv=None) -> int:
             rows.append(("MuJoCo 1 ms (est.)", f"cpu x{cores}", mj, mj, float("nan")))
         except ImportError:
             print("(mujoco not installed: no CPU baseline)")
-    if args.device.startswith("cuda"):
+    if args.device.startswith("cuda") and args.mujoco_warp:
         try:
             from mujoco_snake import mujoco_warp_seconds_per_trial
 

@@ -71,10 +71,11 @@ def main() -> None:
     ap.add_argument("--pops", nargs="+", type=int, default=[200, 2000, 20000])
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--substeps", type=int, default=None)
+    ap.add_argument("--mujoco-max-pop", type=int, default=2000,
+                    help="skip the MuJoCo columns above this population (0: never run them)")
     args = ap.parse_args()
     import warp as wp
 
-    wp.config.quiet = True
     devices = args.devices or ["cpu"] + [d.alias for d in wp.get_cuda_devices()][:1]
     base = SnakeConfig(n_steps=args.steps)
     snake = base if args.substeps is None else base.model_copy(update={"substeps": args.substeps})
@@ -97,12 +98,14 @@ def main() -> None:
             if device == "cpu":
                 per_core = cpu / pop  # CPU seconds per snake-trial on one core
                 line += f"  {per_core * 1e3:6.1f} ms/snake/core ({cpu / wall:.2f} cores busy)"
-                mj = mujoco_columns(snake, tables, device)
+                mj = mujoco_columns(snake, tables, device) if pop <= args.mujoco_max_pop \
+                    else "MuJoCo skipped"
                 if mj.startswith("MuJoCo CPU"):
                     sps = float(mj.split()[2].replace(",", ""))
                     mj += f"  ratio {snake.trial_s / 0.001 / sps / per_core:.1f}x per core"
             else:
-                mj = mujoco_columns(snake, tables, device)
+                mj = mujoco_columns(snake, tables, device) if pop <= args.mujoco_max_pop \
+                    else "MuJoCo Warp skipped"
                 if mj.startswith("MuJoCo Warp"):
                     mj += f"  ratio {float(mj.split()[2]) / wall:.1f}x"
             print(line + "  | " + mj, flush=True)

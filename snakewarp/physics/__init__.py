@@ -1,5 +1,9 @@
 """The Snakebot's physics: substepped XPBD rigid spheres as one Warp kernel (see README.md)."""
 
-from snakewarp.physics._simulate import Rollout, simulate
+import warp as wp
+
+wp.config.log_level = wp.LOG_WARNING  # the start-up banner is noise in a CLI; warnings show
+
+from snakewarp.physics._simulate import Rollout, simulate  # noqa: E402
 
 __all__ = ["Rollout", "simulate"]

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The GPU benchmarks as run on the lent device (see ../shared/gpu/README.md for bringing Warp).
+# Usage on the device, after Warp and the wheels are unpacked into /tmp/site:
+#   bash bench/device_run.sh core      # CUDA smoke, throughput, CPU/CUDA agreement, evolve, Fig. 5
+#   bash bench/device_run.sh mujoco    # MuJoCo Warp beside snakewarp, the largest population
+# Each step's output goes to $OUT/<step>.txt; a failing step does not stop the others.
+set -u
+export PYTHONPATH=/tmp/site:$PWD${PYTHONPATH:+:$PYTHONPATH}
+OUT=${OUT:-/tmp/out}
+mkdir -p "$OUT"
+step() {  # step NAME COMMAND...: run, log, time
+  local name=$1; shift
+  local t0=$SECONDS
+  echo "== $name: $*" | tee -a "$OUT/log.txt"
+  "$@" >"$OUT/$name.txt" 2>&1
+  echo "== $name: rc=$? in $((SECONDS - t0)) s" | tee -a "$OUT/log.txt"
+  tail -n 25 "$OUT/$name.txt"
+}
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader >"$OUT/gpu.txt"
+cat "$OUT/gpu.txt"
+case "${1:-core}" in
+  core)
+    step smoke python3 -c "import warp as wp, numpy as np; from snakewarp.physics import simulate; \
+from snakewarp.gaits import sidewinding; from snakewarp.snake import SnakeConfig; s=SnakeConfig(); \
+a=np.stack([sidewinding(s)]*4); c=simulate(a, s, device='cuda:0').com; g=simulate(a, s).com; \
+print('cuda', c[:, -1], 'cpu', g[:, -1])"
+    step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+      --mujoco-max-pop 0
+    step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0
+    step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4
+    step experiment python3 bench/experiment.py --device cuda:0 --runs 10
+    ;;
+  mujoco)
+    step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
+      --mujoco-max-pop 2000
+    ;;
+esac
