@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 
 import lpcsg  # noqa: E402
 from snakewarp.controller import angle_table  # noqa: E402
+from snakewarp.evaluate import plausible  # noqa: E402
 from snakewarp.fitness import fitness  # noqa: E402
 from snakewarp.gaits import REFERENCE_GAITS  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
@@ -46,20 +47,31 @@ def main(argv=None) -> int:
     trees = lpcsg.ramped_half_and_half(grammar, rng, args.population, 6, 12)
     evolved = angle_table([lpcsg.phenotype(t) for t in trees], snake)
     reference = np.stack([g(snake) for g in REFERENCE_GAITS.values()])
+    phenotypes = [lpcsg.phenotype(t) for t in trees]
     print(f"{'set':10s} {'n':>4s} {'mean cpu':>9s} {'mean gpu':>9s} {'med cpu':>8s} "
-          f"{'med gpu':>8s} {'rank corr':>9s} {'agree 5%':>9s} {'cpu s':>6s} {'gpu s':>6s}")
+          f"{'med gpu':>8s} {'rank corr':>9s} {'agree 5%':>9s} {'implaus.':>9s} {'cpu s':>6s} "
+          f"{'gpu s':>6s}")
+    worst = []
     for name, table in (("random", evolved), ("reference", reference)):
         out = {}
         for dev in ("cpu", args.device):
             simulate(table[:1], snake, device=dev)  # load kernels
             t0 = time.perf_counter()
-            out[dev] = (fitness(simulate(table, snake, device=dev).com, snake),
-                        time.perf_counter() - t0)
-        (a, ta), (b, tb) = out["cpu"], out[args.device]
+            roll = simulate(table, snake, device=dev)
+            out[dev] = (fitness(roll.com, snake), time.perf_counter() - t0, plausible(roll),
+                        roll.max_speed_m_s)
+        (a, ta, pa, sa), (b, tb, pb, sb) = out["cpu"], out[args.device]
+        if name == "random":
+            worst = np.argsort(-np.abs(a - b))[:5]
+            worst = [(a[i], b[i], sa[i], sb[i], phenotypes[i]) for i in worst]
         corr = np.corrcoef(_ranks(a), _ranks(b))[0, 1]
         agree = np.mean(np.abs(a - b) <= np.maximum(1.0, 0.05 * np.abs(a)))
         print(f"{name:10s} {len(a):4d} {a.mean():9.3f} {b.mean():9.3f} {np.median(a):8.3f} "
-              f"{np.median(b):8.3f} {corr:9.3f} {agree:9.1%} {ta:6.2f} {tb:6.2f}")
+              f"{np.median(b):8.3f} {corr:9.3f} {agree:9.1%} "
+              f"{(~pa).sum():4d}/{(~pb).sum():<4d} {ta:6.2f} {tb:6.2f}")
+    print("\nlargest disagreements (fitness cpu, gpu; peak sphere speed m/s cpu, gpu; phenotype):")
+    for fa, fb, va, vb, ph in worst:
+        print(f"  {fa:9.2f} {fb:9.2f}  {va:7.2f} {vb:7.2f}  {ph}")
     return 0
 
 

@@ -2,7 +2,8 @@
 # The GPU benchmarks as run on the lent device (see ../shared/gpu/README.md for bringing Warp).
 # Usage on the device, after Warp and the wheels are unpacked into /tmp/site:
 #   bash bench/device_run.sh core      # CUDA smoke, throughput, CPU/CUDA agreement, evolve, Fig. 5
-#   bash bench/device_run.sh mujoco    # MuJoCo Warp beside snakewarp, the largest population
+#   bash bench/device_run.sh investigate  # resource use, CPU/CUDA outliers, throughput, evolve
+#   bash bench/device_run.sh mujoco    # the Fig. 5 experiment, MuJoCo Warp beside snakewarp
 # Each step's output goes to $OUT/<step>.txt; a failing step does not stop the others.
 set -u
 export PYTHONPATH=/tmp/site:$PWD${PYTHONPATH:+:$PYTHONPATH}
@@ -30,7 +31,20 @@ print('cuda', c[:, -1], 'cpu', g[:, -1])"
     step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4
     step experiment python3 bench/experiment.py --device cuda:0 --runs 10
     ;;
+  investigate)  # CUDA resource use, CPU/CUDA outliers, throughput, a full evolution
+    step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
+from snakewarp.snake import SnakeConfig; s=SnakeConfig(); print(simulate(np.zeros((2,180,14,2), \
+np.float32), s, device='cuda:0').com[:, -1])"
+    step resources bash -c 'for f in $(find $HOME/.cache/warp -name "*snakewarp*cubin"); do \
+      echo $f; cuobjdump -res-usage $f | grep -A1 simulate_snakes; done'
+    step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+    step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+      --mujoco-max-pop 0
+    step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4 --out /tmp/evolve_run
+    cp /tmp/evolve_run/best.xml "$OUT/evolve_best.xml"; cp /tmp/evolve_run/stats.jsonl "$OUT/"
+    ;;
   mujoco)
+    step experiment python3 bench/experiment.py --device cuda:0 --runs 10
     step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
       --mujoco-max-pop 2000
     ;;

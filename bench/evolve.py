@@ -51,6 +51,7 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--variant", default="lms")
+    ap.add_argument("--out", default=None, help="keep the run directory here (default: temp)")
     ap.add_argument("--baseline-trials", type=int, default=4,
                     help="MuJoCo CPU trials timed to estimate its cost (0 skips it)")
     ap.add_argument("--mujoco-warp", action="store_true",
@@ -67,7 +68,7 @@ def main(argv=None) -> int:
 
     grammar_text = (ROOT / "grammars" / "snake.bnf").read_text()
     with tempfile.TemporaryDirectory() as tmp:
-        run = start_run(Path(tmp) / "run", cfg, grammar_text)
+        run = start_run(Path(args.out) if args.out else Path(tmp) / "run", cfg, grammar_text)
         ev = TimedEvaluator(SnakeEvaluator(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness,
                                            cfg.damage, cfg.device))
         ev.inner(["time ; time"])  # compile / load kernels outside the timing
@@ -107,7 +108,8 @@ def main(argv=None) -> int:
 
     print(f"\nfull evolution: population {args.population}, {gens} generations, "
           f"{snake.n_steps} x {snake.dt_control_s * 1000:.0f} ms trial, {evals} evaluations, "
-          f"best fitness {run.best_fitness:.2f}")
+          f"best fitness {run.best_fitness:.2f}, {ev.inner.implausible} implausible trials "
+          "scored 0")
     print(f"{'engine':26s} {'device':9s} {'total s':>9s} {'physics s':>10s} {'GP s':>8s} "
           f"{'x snakewarp':>12s}")
     for name, dev, tot, phys, gp in rows:

@@ -106,7 +106,7 @@ def main() -> None:
             else:
                 mj = mujoco_columns(snake, tables, device) if pop <= args.mujoco_max_pop \
                     else "MuJoCo Warp skipped"
-                if mj.startswith("MuJoCo Warp"):
+                if mj.startswith("MuJoCo Warp") and "skipped" not in mj:
                     mj += f"  ratio {float(mj.split()[2]) / wall:.1f}x"
             print(line + "  | " + mj, flush=True)
 

@@ -14,6 +14,18 @@ from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
 
 
+#: No sphere of the default robot legitimately moves this fast (the physics tests see at most
+#: ~5 m/s under bang-bang tables); a trial that does was driven into numerical instability and
+#: scores 0, so that evolution cannot exploit the solver.
+MAX_PLAUSIBLE_SPEED_M_S = 20.0
+
+
+def plausible(rollout: Rollout) -> np.ndarray:
+    """bool [pop]: trials whose track is finite and whose spheres stayed below the speed bound."""
+    finite = np.isfinite(rollout.com).all(axis=(1, 2))
+    return finite & (np.nan_to_num(rollout.max_speed_m_s, nan=np.inf) <= MAX_PLAUSIBLE_SPEED_M_S)
+
+
 class SnakeEvaluator:
     """Evaluates whole populations of snake phenotypes in one ``simulate`` call."""
 
@@ -24,6 +36,8 @@ class SnakeEvaluator:
         self.fitness_kind = fitness_kind
         self.dead_joints = evenly_spread(damage, snake.n_joints) if damage else ()
         self.device = device
+        #: trials scored 0 because the simulation became implausible (see ``plausible``)
+        self.implausible = 0
 
     def rollout(self, phenotypes: Sequence[str], record: str = "com") -> Rollout:
         """Simulate the trial of every phenotype; see ``snakewarp.simulate``."""
@@ -35,4 +49,10 @@ class SnakeEvaluator:
         """Fitness float64 [len(phenotypes)]; 100 = twice the body length in the trial."""
         if len(phenotypes) == 0:
             return np.zeros(0)
-        return fitness(self.rollout(phenotypes).com, self.snake, self.fitness_kind)
+        return self.score(self.rollout(phenotypes))
+
+    def score(self, roll: Rollout) -> np.ndarray:
+        """Fitness float64 [pop] of simulated trials; implausible ones score 0."""
+        ok = plausible(roll)
+        self.implausible += int((~ok).sum())
+        return np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0)

@@ -9,7 +9,7 @@ from pathlib import Path
 import lpcsg
 from snakewarp.config import EvolveConfig, merge, validate_config
 from snakewarp.evaluate import SnakeEvaluator
-from snakewarp.fitness import displacement, fitness
+from snakewarp.fitness import displacement
 from snakewarp.rundir import atomic_write, read_json
 
 
@@ -58,7 +58,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     ev = SnakeEvaluator(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device)
     phen = lpcsg.phenotype(genotype.tree)
     roll = ev.rollout([phen], record="segments")
-    fit = float(fitness(roll.com, cfg.snake, cfg.fitness)[0])
+    fit = float(ev.score(roll)[0])
     dist = float(displacement(roll.com, cfg.fitness)[0])
     seg, com, boxes = roll.segments[0], roll.com[0], ev.scene.boxes
     s = cfg.snake
