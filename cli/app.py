@@ -104,6 +104,8 @@ def evolve(
         run = start_run(out, cfg, grammar_text)
     except _user_errors() as e:
         _fail(str(e))
+    except OSError as e:
+        _fail(f"cannot write {e.filename or out} ({e.strerror or e})")
     typer.echo(f"run directory {run.path}")
     if _run_with_progress([run], plain):
         _finish(run, replay)
@@ -124,6 +126,8 @@ def resume(
         run = resume_run(run_dir)
     except _user_errors() as e:
         _fail(str(e))
+    except OSError as e:
+        _fail(_write_failure(e))
     if run.finished:
         run.rundir.close()
         typer.echo(f"{run_dir}: already finished")
@@ -243,6 +247,8 @@ def experiment(
             specs = spread(specs, [d.strip() for d in devices.split(",")])
     except _user_errors() as e:
         _fail(str(e))
+    except OSError as e:
+        _fail(f"cannot write {e.filename or out} ({e.strerror or e})")
     typer.echo(f"experiment {name}: {len(specs)} runs in {out}")
     try:
         if backend == "ray":

@@ -58,6 +58,13 @@ class GPConfig(BaseModel):
         CONTEXTS.get(v)  # raises ValueError listing the valid names
         return v
 
+    @field_validator("target_fitness")
+    @classmethod
+    def _target_not_nan(cls, v: float) -> float:
+        if v != v:  # NaN: no fitness ever exceeds it, nor fails to; inf means "no target"
+            raise ValueError("target_fitness must not be NaN (use inf for no target)")
+        return v
+
     @model_validator(mode="after")
     def _consistent(self) -> GPConfig:
         if self.min_entries > self.max_entries:

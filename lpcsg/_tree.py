@@ -96,7 +96,10 @@ def from_xml(text: str | bytes, grammar: Grammar, *, max_depth: int | None = Non
     """
     if isinstance(text, str):
         n = len(text)
-        data = text.encode("utf-8")
+        try:
+            data = text.encode("utf-8")
+        except UnicodeEncodeError as e:
+            raise TreeError(f"genotype XML character {e.start}: {e.reason}") from None
     elif isinstance(text, (bytes, bytearray)):
         n = len(text)
         data = bytes(text)

@@ -45,7 +45,7 @@ class EvolveConfig(BaseModel):
     @field_validator("device")
     @classmethod
     def _known_device(cls, v: str) -> str:
-        if v != "cpu" and not (v.startswith("cuda:") and v[5:].isdigit()):
+        if v != "cpu" and not (v.startswith("cuda:") and v[5:].isascii() and v[5:].isdigit()):
             raise ValueError(f"device must be 'cpu' or 'cuda:N', got {v!r}")
         return v
 
@@ -78,15 +78,20 @@ def load_config(path: str | Path) -> EvolveConfig:
     """Read a YAML (or JSON) config file with a safe loader."""
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()  # PyYAML detects UTF-8/UTF-16 and rejects undecodable bytes
     except OSError as e:
         raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.safe_load(raw)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f":{mark.line + 1}:{mark.column + 1}" if mark else ""
         raise ConfigError(f"{path}{where}: not valid YAML ({getattr(e, 'problem', e)})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid YAML (nested too deeply)") from None
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError) as e:
+        # PyYAML's constructors fail this way on explicit tags with bad values (!!int x)
+        raise ConfigError(f"{path}: not valid YAML ({type(e).__name__}: {e})") from None
     return validate_config({} if data is None else data, str(path))
 
 

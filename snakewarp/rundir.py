@@ -45,11 +45,13 @@ def atomic_write(path: Path, data: str | bytes) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(e, OSError) and e.filename is None:  # fsync's errors name no file
+            raise OSError(e.errno, e.strerror, str(path)) from e
         raise
 
 
@@ -97,6 +99,10 @@ class RunDir:
                 raise RunDirError(f"{self.path}: another process is writing this run") from e
             raise
         self._lock_fd = fd
+        # temp files of writes killed half-way; safe to remove, we are the only writer now
+        for folder in (self.path, self.path / "generations", self.path / "lms"):
+            for stale in folder.glob(".*.tmp"):
+                stale.unlink(missing_ok=True)
         return self
 
     def close(self) -> None:

@@ -325,7 +325,6 @@ def config_document(draw) -> tuple[str, str]:
 
 #: Explicit scalar tags whose constructors raise IndexError/KeyError/ValueError/AttributeError
 #: on bad values inside PyYAML (a known bug of load_config: see test_fuzz_config_yaml.py).
-KNOWN_BAD_YAML = re.compile(r"!!(int|float|bool|timestamp)")
 
 
 def _keys(doc, depth: int = 0) -> set[str]:

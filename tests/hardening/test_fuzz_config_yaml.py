@@ -10,12 +10,11 @@ import yaml
 from hardkit import (
     DEADLINE_MS,
     FUZZ_EXAMPLES,
-    KNOWN_BAD_YAML,
     check_config,
     config_document,
     config_mapping,
 )
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 
 from snakewarp.config import ConfigError, load_config
 
@@ -28,7 +27,6 @@ FUZZ = settings(max_examples=FUZZ_EXAMPLES, deadline=DEADLINE_MS, database=None,
 @given(config_document())
 def test_random_yaml_documents(tmp_path, kind_text):
     _, text = kind_text
-    assume(not KNOWN_BAD_YAML.search(text))  # xfail below until load_config is fixed
     p = tmp_path / "fuzz.yaml"
     p.write_text(text, encoding="utf-8")
     check_config(p)
@@ -83,17 +81,12 @@ def _refused_as_config_error(tmp_path, data: bytes | str):
     assert str(e.value).startswith(str(p))
 
 
-@pytest.mark.xfail(strict=True, reason="PyYAML's constructors of explicit tags raise "
-                   "IndexError/KeyError/AttributeError/ValueError on bad values; load_config "
-                   "catches only yaml.YAMLError (snakewarp/config.py load_config)")
 @pytest.mark.parametrize("text", ["!!int", "seed: !!int", "!!float", "!!bool", "!!timestamp",
                                   "seed: !!float x", "a: !!timestamp 2001-13-45"])
 def test_bad_explicit_tags_are_config_errors(tmp_path, text):
     _refused_as_config_error(tmp_path, text)
 
 
-@pytest.mark.xfail(strict=True, reason="load_config: yaml.safe_load recurses once per nesting "
-                   "level; RecursionError escapes (snakewarp/config.py load_config)")
 @pytest.mark.parametrize("text", ["[" * 5000 + "]" * 5000, "gp: " + "{a: " * 2000 + "1" +
                                   "}" * 2000, "".join("  " * i + "a:\n" for i in range(2000))],
                          ids=["flow-list", "flow-map", "block-map"])
@@ -101,8 +94,6 @@ def test_deeply_nested_yaml_is_a_config_error(tmp_path, text):
     _refused_as_config_error(tmp_path, text)
 
 
-@pytest.mark.xfail(strict=True, reason="load_config uses Path.read_text(); UnicodeDecodeError "
-                   "(a ValueError, not OSError) escapes (snakewarp/config.py load_config)")
 @pytest.mark.parametrize("data", [b"\xff\xfe\x00garbage", "seed: 1\n".encode("utf-16"),
                                   b"seed: \xe9\n"], ids=["binary", "utf-16", "latin-1"])
 def test_non_utf8_file_is_a_config_or_a_config_error(tmp_path, data):
@@ -114,8 +105,6 @@ def test_non_utf8_file_is_a_config_or_a_config_error(tmp_path, data):
         assert str(e).startswith(str(p))
 
 
-@pytest.mark.xfail(strict=True, reason="PyYAML converts integers with int(); more than 4300 "
-                   "digits raises ValueError, which escapes (snakewarp/config.py load_config)")
 def test_huge_integer_is_a_config_error(tmp_path):
     _refused_as_config_error(tmp_path, "seed: " + "9" * 5000 + "\n")
 
@@ -132,8 +121,6 @@ def test_non_finite_robot_parameters_are_refused(tmp_path, text):
         load_config(p)
 
 
-@pytest.mark.xfail(strict=True, reason="GPConfig.target_fitness accepts nan: 'best > nan' is "
-                   "never true, so the run silently ignores its target (lpcsg/_config.py)")
 def test_nan_target_is_refused(tmp_path):
     p = tmp_path / "c.yaml"
     p.write_text("gp: {target_fitness: .nan}\n")
@@ -141,8 +128,6 @@ def test_nan_target_is_refused(tmp_path):
         load_config(p)
 
 
-@pytest.mark.xfail(strict=True, reason="EvolveConfig._known_device uses str.isdigit(), true for "
-                   "non-ASCII digits such as '\u0663' (snakewarp/config.py)")
 def test_non_ascii_device_number_is_refused(tmp_path):
     p = tmp_path / "c.yaml"
     p.write_text('device: "cuda:\u0663"\n', encoding="utf-8")

@@ -111,8 +111,6 @@ def test_oversized_document_is_refused_before_parsing():
     assert seconds < 1.0 and "limit" in msg
 
 
-@pytest.mark.xfail(strict=True, reason="from_xml encodes str input with str.encode('utf-8'), "
-                   "which raises UnicodeEncodeError on a lone surrogate (lpcsg/_tree.py)")
 def test_lone_surrogate_is_a_tree_error():
     with pytest.raises(lpcsg.TreeError):
         lpcsg.from_xml('<GP nt="GP" alt="0">\ud800</GP>', G)

@@ -54,9 +54,6 @@ def test_ten_random_kills_of_evolve(tmp_path):
     assert temp_files(out) <= log.temp_files_seen, "a process that was not killed left temp files"
 
 
-@pytest.mark.xfail(strict=True, reason="a SIGKILL between mkstemp and os.replace leaves "
-                   ".NAME.XXXX.tmp in the run directory for good; nothing removes it on "
-                   "resume (snakewarp/rundir.py RunDir.open)")
 def test_resume_removes_temp_files_of_a_killed_write(tmp_path):
     config = write_config(tmp_path, tiny_config(max_generations=1, target_fitness=1e9))
     out = tmp_path / "run"

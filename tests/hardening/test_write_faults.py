@@ -99,9 +99,6 @@ def test_disk_full_on_fsync_keeps_the_checkpoint(reference, tmp_path, monkeypatc
     assert comparable(out) == comparable(ref)
 
 
-@pytest.mark.xfail(strict=True, reason="a write/fsync failure has no file name; atomic_write "
-                   "re-raises it as is, so the message says 'cannot write the run directory' "
-                   "(snakewarp/rundir.py atomic_write)")
 def test_disk_full_message_names_the_file(reference, tmp_path, monkeypatch):
     _, config = reference
     _fail_fsync_of("checkpoint.json", errno.ENOSPC, monkeypatch)
@@ -109,9 +106,6 @@ def test_disk_full_message_names_the_file(reference, tmp_path, monkeypatch):
     assert r.exit_code == 2 and "checkpoint.json" in r.output
 
 
-@pytest.mark.xfail(strict=True, reason="evolve catches OSError only around the generation "
-                   "loop; a failed write in start_run (meta.json, config.json, seeds.json) "
-                   "escapes as a traceback (cli/app.py evolve)")
 @pytest.mark.parametrize("name", ["seeds.json", "meta.json", "config.json"])
 def test_failed_write_while_starting_evolve_is_a_message(tmp_path, monkeypatch, name):
     config = write_config(tmp_path, tiny_config())
@@ -121,9 +115,6 @@ def test_failed_write_while_starting_evolve_is_a_message(tmp_path, monkeypatch, 
     assert r.exit_code == 2 and "No space left on device" in r.output
 
 
-@pytest.mark.xfail(strict=True, reason="resume catches OSError only around the generation "
-                   "loop; resume_run rewrites stats.jsonl and best.xml first and a failure "
-                   "there escapes as a traceback (cli/app.py resume)")
 def test_failed_write_while_resuming_is_a_message(reference, tmp_path, monkeypatch):
     _, config = reference
     out = tmp_path / "run"
@@ -138,9 +129,6 @@ def test_failed_write_while_resuming_is_a_message(reference, tmp_path, monkeypat
     assert r.exit_code == 2 and "No space left on device" in r.output
 
 
-@pytest.mark.xfail(strict=True, reason="experiment catches OSError only around run_local; "
-                   "plan_experiment's own writes (seeds.json, experiment.json) escape as a "
-                   "traceback (cli/app.py experiment)")
 @pytest.mark.parametrize("name", ["seeds.json", "experiment.json"])
 def test_failed_write_while_planning_an_experiment_is_a_message(tmp_path, monkeypatch, name):
     config = write_config(tmp_path, tiny_config())
@@ -170,9 +158,6 @@ def test_unwritable_evolve_output_is_refused_before_any_work(tmp_path):
     assert "run directory" not in r.output  # refused before the run began
 
 
-@pytest.mark.xfail(strict=True, reason="plan_experiment creates EXP_DIR with a bare mkdir and "
-                   "the experiment command does not catch OSError around it: PermissionError "
-                   "escapes as a traceback (cli/app.py experiment, snakewarp/experiment.py)")
 def test_unwritable_experiment_output_is_refused_before_any_work(tmp_path):
     config = write_config(tmp_path, tiny_config())
     r = runner.invoke(app, ["experiment", "fig5-any", "--grammar", str(GRAMMAR), "--config",
