@@ -11,10 +11,12 @@ Defaults describe a robot of plausible size and strength (the paper gives no num
   for sidewinding, not enough to hold the whole body up as a rigid beam;
 * rubber-on-floor Coulomb friction (static 0.8 > dynamic 0.6) and little bounce;
 * 20 physics substeps per 50 ms control step (2.5 ms): doubling them changes the mean fitness
-  of every reference sidewinding gait by <= 4 % (bench/substeps.py, table in
-  snakewarp/physics/README.md) at ~50 ms of CPU per 9 s trial; rolling moves 6 %, and 40
-  substeps (2x the cost) do not converge it either (8 % from 40 to 80). 10 substeps move
-  sidewinding by up to 30 % and let bang-bang tables blow up.
+  of every reference sidewinding gait by <= 4 % but the chaotic sidewinding_w1 (7 %, within
+  its standard error; bench/substeps.py, table in snakewarp/physics/README.md) at ~50 ms of CPU
+  per 9 s trial; rolling moves 4 %, and 40 substeps (2x the cost) do not converge it (17 % from
+  40 to 80). 10 substeps move sidewinding_w1.5 by 46 %;
+* servos without a speed limit: constant desired poses settle at rest without one
+  (snakewarp/physics/README.md, "Energy").
 """
 
 from __future__ import annotations

@@ -7,19 +7,29 @@ simulation with extended position based dynamics", with the joint projection don
 
 1. predict: v += g h, x += v h, q += h/2 [w, 0] q (solid spheres: isotropic inertia, no
    gyroscopic term);
-2. contacts: spheres against the ground, the boxes of the scene and non-adjacent segments
-   (|i - k| >= 3; |i - k| = 2 cannot touch within the joint limits) are pushed apart and
-   recorded; each body remembers its deepest static and self contact;
+2. static contacts: spheres against the ground and the boxes of the scene are pushed out and
+   recorded; each body remembers its deepest one;
 3. joints: for the whole chain at once, one Newton step of the position constraints (attachment
    of the two spheres at their touching point, twist = 0, servo target or hard limit on the two
    actuated axes) with the block-tridiagonal system J W J^T dlam = -C solved by block Cholesky.
-   Bodies held by a contact may not move along its normal (their inverse mass is projected), so
-   joints and contacts do not undo each other. Torque limits, angle limits and contacts that
-   the joints pull away from are handled by a small active-set loop (warm-started from the last
-   substep);
-4. static friction: a contact point that slid less than the static cone allows is put back;
+   A body held by a static contact may not move along its normal, and while static friction
+   holds, its contact point may not slide either (its 6x6 inverse mass is projected,
+   ``held_inverse_mass``), so joints and contacts do not undo each other and stuck contacts do
+   not creep. Torque limits, angle limits, contacts that the joints pull away from and contacts
+   whose tangential reaction leaves the static cone are handled by a small active-set loop
+   (motor saturation warm-started from the last substep);
+4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
+   joint limits) are pushed apart, equal and opposite, and recorded;
 5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
-   normal force of step 2 plus the joints' push) and restitution.
+   normal force of the push-out plus the joints' push) and restitution, removing only the
+   separation speed that the push-outs themselves created.
+
+No position correction acts on one body alone after the joint solve except the momentum-
+conserving self-contact push: an earlier version held both bodies of a self contact in space
+(an external anchor for the servos) and put sticking contact points back after the joints
+(breaking the joints, which the next substep repaired with velocity). Constant desired poses
+curled into the ground or into the chain itself then gained up to 700 J and slid across the
+floor (README, "Energy").
 
 Frames: segment ``i`` starts at ``x = ((n-1)/2 - i) * 2r`` with identity orientation, so the chain
 axis is body-local +x (towards the head), local z is vertical and local y is horizontal.
@@ -92,24 +102,28 @@ def joint_gram(
     g2: wp.mat33,
     s2: float,
     t2: float,
-    inv_m: float,
-    inv_i: float,
-    e: wp.mat33,
+    ll: wp.mat33,
+    la: wp.mat33,
+    aa: wp.mat33,
 ) -> wp.spatial_matrix:
     """J1 W J2^T for two joint Jacobians acting on the same body, J = [[s I, -s [r]x], [0, t G]]
-    (rows: attachment point, then twist, horizontal, vertical), W = diag(inv_m (1 - e^T e), inv_i)."""
+    (rows: attachment point, then twist, horizontal, vertical), W = [[ll, la], [la^T, aa]] the
+    body's inverse mass with its held contact directions taken out (``held_inverse_mass``)."""
     k1 = wp.skew(r1)
     k2 = wp.skew(r2)
-    aa = (wp.identity(n=3, dtype=float) - wp.transpose(e) @ e) * (
-        s1 * s2 * inv_m
-    ) + k1 @ wp.transpose(k2) * (s1 * s2 * inv_i)
-    ab = k1 @ wp.transpose(g2) * (-s1 * t2 * inv_i)
-    ba = g1 @ wp.transpose(k2) * (-t1 * s2 * inv_i)
-    bb = g1 @ wp.transpose(g2) * (t1 * t2 * inv_i)
+    al = wp.transpose(la)
+    m1 = ll * s1 - k1 @ al * s1
+    m2 = la * s1 - k1 @ aa * s1
+    m3 = g1 @ al * t1
+    m4 = g1 @ aa * t1
+    aa_out = m1 * s2 - m2 @ wp.transpose(k2) * s2
+    ab = m2 @ wp.transpose(g2) * t2
+    ba = m3 * s2 - m4 @ wp.transpose(k2) * s2
+    bb = m4 @ wp.transpose(g2) * t2
     out = wp.spatial_matrix()
     for r in range(3):
         for c in range(3):
-            out[r, c] = aa[r, c]
+            out[r, c] = aa_out[r, c]
             out[r, 3 + c] = ab[r, c]
             out[3 + r, c] = ba[r, c]
             out[3 + r, 3 + c] = bb[r, c]
@@ -151,24 +165,36 @@ def chain_gram(
     j_ra: wp.array2d(dtype=wp.vec3),
     j_rb: wp.array2d(dtype=wp.vec3),
     j_g: wp.array2d(dtype=wp.mat33),
-    b_e: wp.array2d(dtype=wp.mat33),
+    b_ll: wp.array2d(dtype=wp.mat33),
+    b_la: wp.array2d(dtype=wp.mat33),
+    b_aa: wp.array2d(dtype=wp.mat33),
     j_d: wp.array2d(dtype=wp.spatial_matrix),
     j_b: wp.array2d(dtype=wp.spatial_matrix),
     s: int,
     j: int,
-    inv_m: float,
-    inv_i: float,
 ):
     """Diagonal block D_j and the block B_j coupling joint j-1 with j (through body j)."""
     ra = j_ra[s, j]
     rb = j_rb[s, j]
     gj = j_g[s, j]
     j_d[s, j] = joint_gram(
-        ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, inv_m, inv_i, b_e[s, j]
-    ) + joint_gram(rb, gj, -1.0, 1.0, rb, gj, -1.0, 1.0, inv_m, inv_i, b_e[s, j + 1])
+        ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, b_ll[s, j], b_la[s, j], b_aa[s, j]
+    ) + joint_gram(
+        rb, gj, -1.0, 1.0, rb, gj, -1.0, 1.0, b_ll[s, j + 1], b_la[s, j + 1], b_aa[s, j + 1]
+    )
     if j > 0:
         j_b[s, j] = joint_gram(
-            j_rb[s, j - 1], j_g[s, j - 1], -1.0, 1.0, ra, gj, 1.0, -1.0, inv_m, inv_i, b_e[s, j]
+            j_rb[s, j - 1],
+            j_g[s, j - 1],
+            -1.0,
+            1.0,
+            ra,
+            gj,
+            1.0,
+            -1.0,
+            b_ll[s, j],
+            b_la[s, j],
+            b_aa[s, j],
         )
 
 
@@ -244,22 +270,37 @@ def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix
 
 
 @wp.func
-def material_shift(x: wp.vec3, q: wp.quat, xp: wp.vec3, qp: wp.quat, r: wp.vec3) -> wp.vec3:
-    """Displacement over the substep of the body point now at world offset r from the centre."""
-    return (x + r) - (xp + wp.quat_rotate(qp, wp.quat_rotate_inv(q, r)))
-
-
-@wp.func
-def blocked_basis(n1: wp.vec3, f1: float, n2: wp.vec3, f2: float) -> wp.mat33:
-    """Orthonormal rows spanning the held contact normals (zero rows for none)."""
-    e1 = n1 * f1
-    e2 = wp.vec3(0.0)
-    if f2 > 0.0:
-        r = n2 - e1 * wp.dot(n2, e1)
-        rl = wp.length(r)
-        if rl > 0.2:
-            e2 = r / rl
-    return wp.mat33(e1[0], e1[1], e1[2], e2[0], e2[1], e2[2], 0.0, 0.0, 0.0)
+def held_inverse_mass(
+    b_ll: wp.array2d(dtype=wp.mat33),
+    b_la: wp.array2d(dtype=wp.mat33),
+    b_aa: wp.array2d(dtype=wp.mat33),
+    s: int,
+    i: int,
+    n: wp.vec3,
+    held: float,
+    stick: float,
+    radius: float,
+    inv_m: float,
+    inv_i: float,
+    w_tan: float,
+):
+    """Inverse mass of body i in the joint solve, W = [[ll, la], [la^T, aa]] (linear, angular):
+    W - W A^T (A W A^T)^-1 A W with A the blocked rows. A held contact (normal n, pointing at the
+    body) blocks the centre along n; a sticking one also blocks both tangential directions of the
+    contact point r = -radius n, rows [t, r x t] (the sphere may still roll about that point and
+    spin about n). The three rows are W-orthogonal, so the blocks have the closed form below."""
+    eye = wp.identity(n=3, dtype=float)
+    pt = eye - wp.outer(n, n) * held
+    ll = pt * inv_m
+    la = wp.mat33(0.0)
+    aa = eye * inv_i
+    if held * stick > 0.0:
+        ll = pt * (inv_m - inv_m * inv_m / w_tan)
+        la = wp.skew(n * (-radius)) * (inv_m * inv_i / w_tan)
+        aa = eye * inv_i - pt * (inv_i * inv_i * radius * radius / w_tan)
+    b_ll[s, i] = ll
+    b_la[s, i] = la
+    b_aa[s, i] = aa
 
 
 @wp.func
@@ -422,12 +463,15 @@ def simulate_snakes(
     xps: wp.array2d(dtype=wp.vec3),
     qps: wp.array2d(dtype=wp.quat),
     lam_acc: wp.array2d(dtype=float),  # [pop, 2 * joints] motor lambda this substep
-    # held contacts [pop, 2 * n_seg]: slot 2i static (ground, boxes), 2i+1 self contact
+    # held contacts [pop, 2 * n_seg]: slot 2i the deepest static contact (ground, boxes) of body i,
+    # b_f[2i] = 1 while it holds the body, b_f[2i+1] = 1 while it also sticks (static friction)
     b_n: wp.array2d(dtype=wp.vec3),  # normal, pointing at body i
-    b_f: wp.array2d(dtype=float),  # 1 while the contact holds the body
+    b_f: wp.array2d(dtype=float),  # held / sticking flags
     b_pen: wp.array2d(dtype=float),  # its depth
     b_ci: wp.array2d(dtype=int),  # its index in the contact list
-    b_e: wp.array2d(dtype=wp.mat33),  # [pop, n_seg] orthonormal blocked directions
+    b_ll: wp.array2d(dtype=wp.mat33),  # [pop, n_seg] inverse mass in the joint solve: linear,
+    b_la: wp.array2d(dtype=wp.mat33),  # linear-angular coupling,
+    b_aa: wp.array2d(dtype=wp.mat33),  # angular (``held_inverse_mass``)
     # scratch of the chain solve [pop, joints]
     j_ra: wp.array2d(dtype=wp.vec3),  # attachment offsets of the joint's two bodies
     j_rb: wp.array2d(dtype=wp.vec3),
@@ -534,9 +578,11 @@ def simulate_snakes(
             lo = lo - wp.vec3(radius)
             hi = hi + wp.vec3(radius)
 
-            # ---- contacts, position pass (friction acts in the velocity pass). Each body remembers its
-            # deepest static contact (slot 0) and deepest self contact (slot 1): the chain solve
-            # below may not move it along those normals, so joints and contacts do not fight.
+            # ---- contacts, position pass. Each body remembers its deepest static contact (ground or
+            # box): the chain solve below may not move it along that normal, nor slide its contact
+            # point while static friction holds, so joints and contacts do not fight. Self contacts
+            # are not held: holding each of the two bodies in space would make the contact an
+            # external anchor, through which the servos pushed the snake along (energy from nowhere).
             nc = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
             for i in range(2 * n_seg):
                 b_f[s, i] = 0.0
@@ -598,44 +644,6 @@ def simulate_snakes(
                         )
                         nc += 1
                         xs[s, i] = x + n * pen
-            for i in range(n_seg):
-                for k in range(i + 3, n_seg):
-                    xa = xs[s, i]
-                    xb = xs[s, k]
-                    dlt = xa - xb
-                    d2 = wp.dot(dlt, dlt)
-                    if d2 < two_r * two_r and d2 > 1.0e-12 and nc < cap:
-                        d = wp.sqrt(d2)
-                        n = dlt / d
-                        pen = two_r - d
-                        ra = n * (-radius)
-                        rb = n * radius
-                        lam_n = pen * 0.5 * mass
-                        claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i + 1, n, pen, nc)
-                        claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * k + 1, -n, pen, nc)
-                        vrel = (vs[s, i] + wp.cross(ws[s, i], ra)) - (
-                            vs[s, k] + wp.cross(ws[s, k], rb)
-                        )
-                        record_contact(
-                            c_a,
-                            c_b,
-                            c_n,
-                            c_lam,
-                            c_pen,
-                            c_vn,
-                            s,
-                            nc,
-                            i,
-                            k,
-                            n,
-                            lam_n,
-                            pen,
-                            wp.dot(vrel, n),
-                        )
-                        nc += 1
-                        xs[s, i] = xa + n * (0.5 * pen)
-                        xs[s, k] = xb - n * (0.5 * pen)
-
             # ---- joints: attachment, twist, motors and limits of the whole chain, solved directly
             for j in range(n_joints * 2):
                 lam_acc[s, j] = 0.0
@@ -688,13 +696,28 @@ def simulate_snakes(
                 j_fix[s, j] = fix
                 j_ang[s, j] = ang
                 j_kind[s, j] = kind
-            # J W J^T; a body held by a contact cannot move along its normal
+            # J W J^T; a body held by a contact cannot move along its normal, and while the contact
+            # sticks its contact point cannot slide (released below when static friction cannot
+            # supply the tangential reaction)
             for i in range(n_seg):
-                b_e[s, i] = blocked_basis(
-                    b_n[s, 2 * i], b_f[s, 2 * i], b_n[s, 2 * i + 1], b_f[s, 2 * i + 1]
+                if mu_s > 0.0:
+                    b_f[s, 2 * i + 1] = b_f[s, 2 * i]
+                held_inverse_mass(
+                    b_ll,
+                    b_la,
+                    b_aa,
+                    s,
+                    i,
+                    b_n[s, 2 * i],
+                    b_f[s, 2 * i],
+                    b_f[s, 2 * i + 1],
+                    radius,
+                    inv_m,
+                    inv_i,
+                    w_tan,
                 )
             for j in range(n_joints):
-                chain_gram(j_ra, j_rb, j_g, b_e, j_d, j_b, s, j, inv_m, inv_i)
+                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
             start = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
             for sweep in range(SWEEPS):
                 # block Cholesky of the tridiagonal J W J^T dlam = -C, from joint `start` on
@@ -774,41 +797,60 @@ def simulate_snakes(
                         j_fix[s, j] = fix
                         j_c[s, j] = c
                         start = wp.min(start, wp.max(j - 1, 0))
-                # a contact that the joints would pull away from lets go
+                # a contact that the joints would pull away from lets go; one whose tangential
+                # reaction exceeds the static cone slides (dynamic friction: velocity pass)
                 for i in range(n_seg):
-                    if b_f[s, 2 * i] + b_f[s, 2 * i + 1] > 0.0:
+                    if b_f[s, 2 * i] > 0.0:
                         pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                        pull = wp.vec3(pi[0], pi[1], pi[2])
+                        lin = wp.vec3(pi[0], pi[1], pi[2])
+                        nrm = b_n[s, 2 * i]
+                        pn = wp.dot(lin, nrm)
                         released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                        for sl in range(2):
-                            if b_f[s, 2 * i + sl] > 0.0 and wp.dot(pull, b_n[s, 2 * i + sl]) > 0.0:
-                                b_f[s, 2 * i + sl] = 0.0
+                        if pn > 0.0:
+                            b_f[s, 2 * i] = 0.0
+                            b_f[s, 2 * i + 1] = 0.0
+                            released = 1
+                        elif b_f[s, 2 * i + 1] > 0.0:
+                            ang_i = wp.vec3(pi[3], pi[4], pi[5])
+                            rt = (
+                                inv_m * (lin - nrm * pn) + inv_i * wp.cross(ang_i, nrm * (-radius))
+                            ) / w_tan
+                            if wp.length(rt) > mu_s * (c_lam[s, b_ci[s, 2 * i]] - pn):
+                                b_f[s, 2 * i + 1] = 0.0
                                 released = 1
                         if released != 0:
-                            b_e[s, i] = blocked_basis(
-                                b_n[s, 2 * i], b_f[s, 2 * i], b_n[s, 2 * i + 1], b_f[s, 2 * i + 1]
+                            held_inverse_mass(
+                                b_ll,
+                                b_la,
+                                b_aa,
+                                s,
+                                i,
+                                nrm,
+                                b_f[s, 2 * i],
+                                b_f[s, 2 * i + 1],
+                                radius,
+                                inv_m,
+                                inv_i,
+                                w_tan,
                             )
                             if i > 0:
-                                chain_gram(j_ra, j_rb, j_g, b_e, j_d, j_b, s, i - 1, inv_m, inv_i)
+                                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, i - 1)
                             if i < n_joints:
-                                chain_gram(j_ra, j_rb, j_g, b_e, j_d, j_b, s, i, inv_m, inv_i)
+                                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, i)
                             start = wp.min(start, wp.max(i - 1, 0))
                 if start == n_joints:
                     break
             for i in range(n_seg):
                 imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                dx = wp.vec3(imp[0], imp[1], imp[2])
-                # held contacts take the normal push of the joints: it adds to their normal force
-                for sl in range(2):
-                    if b_f[s, 2 * i + sl] > 0.0:
-                        ci = b_ci[s, 2 * i + sl]
-                        push = -wp.dot(dx, b_n[s, 2 * i + sl])
-                        if sl == 0 or c_a[s, ci] == i:
-                            c_lam[s, ci] = c_lam[s, ci] + wp.max(push, 0.0)
-                eb = b_e[s, i]
-                dx = dx - wp.transpose(eb) @ (eb @ dx)
-                xs[s, i] = xs[s, i] + dx * inv_m
-                qs[s, i] = rotate_by(qs[s, i], wp.vec3(imp[3], imp[4], imp[5]) * inv_i)
+                lin = wp.vec3(imp[0], imp[1], imp[2])
+                ang_i = wp.vec3(imp[3], imp[4], imp[5])
+                # a held contact takes the normal push of the joints: it adds to its normal force
+                if b_f[s, 2 * i] > 0.0:
+                    ci = b_ci[s, 2 * i]
+                    c_lam[s, ci] = c_lam[s, ci] + wp.max(-wp.dot(lin, b_n[s, 2 * i]), 0.0)
+                la = b_la[s, i]
+                xs[s, i] = xs[s, i] + b_ll[s, i] @ lin + la @ ang_i
+                qs[s, i] = rotate_by(qs[s, i], wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
             for j in range(n_joints):
                 lam = j_lam[s, j]
                 lam_acc[s, 2 * j] = lam_acc[s, 2 * j] + lam[4]
@@ -820,22 +862,42 @@ def simulate_snakes(
                         sat[k] = wp.sign(lam_acc[s, 2 * j + k])
                 j_sat[s, j] = sat
 
-            # ---- static friction against the ground and boxes, after the joints have moved the
-            # bodies: a contact point that slid less than the static cone allows is put back
-            # (Mueller et al. 2020, eq. 29), with the normal force including the joints' push
-            for ci in range(nc):
-                if c_b[s, ci] < 0:
-                    i = c_a[s, ci]
-                    n = c_n[s, ci]
-                    r = n * (-radius)
-                    x = xs[s, i]
-                    q = qs[s, i]
-                    dp = material_shift(x, q, xps[s, i], qps[s, i], r)
-                    dpt = dp - n * wp.dot(dp, n)
-                    if wp.length(dpt) / w_tan < mu_s * c_lam[s, ci]:
-                        p = dpt * (-1.0 / w_tan)
-                        xs[s, i] = x + p * inv_m
-                        qs[s, i] = rotate_by(q, wp.cross(r, p) * inv_i)
+            # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and opposite
+            for i in range(n_seg):
+                for k in range(i + 3, n_seg):
+                    xa = xs[s, i]
+                    xb = xs[s, k]
+                    dlt = xa - xb
+                    d2 = wp.dot(dlt, dlt)
+                    if d2 < two_r * two_r and d2 > 1.0e-12 and nc < cap:
+                        d = wp.sqrt(d2)
+                        n = dlt / d
+                        pen = two_r - d
+                        ra = n * (-radius)
+                        rb = n * radius
+                        lam_n = pen * 0.5 * mass
+                        vrel = (vs[s, i] + wp.cross(ws[s, i], ra)) - (
+                            vs[s, k] + wp.cross(ws[s, k], rb)
+                        )
+                        record_contact(
+                            c_a,
+                            c_b,
+                            c_n,
+                            c_lam,
+                            c_pen,
+                            c_vn,
+                            s,
+                            nc,
+                            i,
+                            k,
+                            n,
+                            lam_n,
+                            pen,
+                            wp.dot(vrel, n),
+                        )
+                        nc += 1
+                        xs[s, i] = xa + n * (0.5 * pen)
+                        xs[s, k] = xb - n * (0.5 * pen)
 
             # ---- velocities from positions
             for i in range(n_seg):

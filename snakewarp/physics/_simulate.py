@@ -129,7 +129,7 @@ def simulate(
         scratch_array((pop, 2 * n), float),
         scratch_array((pop, 2 * n), float),
         scratch_array((pop, 2 * n), int),
-        scratch_array((pop, n), wp.mat33),
+        *[scratch_array((pop, n), wp.mat33) for _ in range(3)],
         scratch_array((pop, snake.n_joints), wp.vec3),
         scratch_array((pop, snake.n_joints), wp.vec3),
         scratch_array((pop, snake.n_joints), wp.mat33),

@@ -275,3 +275,85 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
     monkeypatch.setattr(sim, "_COALESCE_ON_CPU", True)
     transposed = simulate(tab, snake, scene=Scene.pile(snake, 0), record="segments")
     assert np.array_equal(contiguous.segments, transposed.segments)
+
+
+# Phenotypes that genetic programming found to exploit an earlier solver (it let self contacts
+# anchor the chain in space and put static-friction contacts back after the joint solve): they
+# flew or slid across the floor with 20-715000 J. [0] bang-bang at the limits, [1] a constant
+# pose curling down into the ground, [2] a slowly varying one, [3] a coil, [4] the coiled pose
+# with a slow vertical sweep; [1], [3] and [4] hold a constant pose for the last seconds.
+EXPLOIT_PHENOTYPES = (
+    (
+        "(* (* (/ (cos time) (cos 1.5708)) (- (nop 0.4) (nop segment_id))) (cos (cos (sin 3.1416))))"
+        " ; (sin (/ (sin (+ 1.9 0.8)) (- (- time) (sin time))))"
+    ),
+    "(* (nop segment_id) (- 1.5708 1.3)) ; (- (- segment_id) (/ 1.6 1.5708))",
+    "(/ 3.1416 (+ (sqrt 0.8) time)) ; (+ (* 3.1416 0.6) (+ (- time) 1.5708))",
+    (
+        "(- (- (nop (nop 0.5)) (* (- 0.5) (sqr 0.5))) (- (sqr (* segment_id (- (nop (nop 0.5))"
+        " (* (- 0.6) (sqr 0.5))))) (cos (/ 1.5708 1.5708)))) ; (nop (sqrt (+ (/ 0.6 (* (- 0.6)"
+        " (sqr time))) (* 1.5708 time))))"
+    ),
+    "segment_id ; (- (+ 1.3 0.9) (+ time 1.1))",
+)
+#: energy allowed above the initial pose's (J): legitimate gaits peak under ~20 J in all
+EXTRA_ENERGY_J = 30.0
+#: fitness no exploit may reach (100 = 3 m in 9 s; the fastest reference gait reaches ~150)
+EXPLOIT_FITNESS = 120.0
+#: centre-of-mass speed over the last second below which a constant pose counts as at rest
+REST_M_S = 0.05
+
+
+def _last_second_speed(rollout, snake: SnakeConfig) -> np.ndarray:
+    k = round(1.0 / snake.dt_control_s)
+    d = rollout.com[:, -1, :2] - rollout.com[:, -1 - k, :2]
+    return np.linalg.norm(d, axis=1) / (k * snake.dt_control_s)
+
+
+def test_gp_exploit_phenotypes_gain_no_energy_and_do_not_travel():
+    from snakewarp.controller import angle_table
+
+    snake = SnakeConfig()
+    r = simulate(angle_table(list(EXPLOIT_PHENOTYPES), snake), snake)
+    e0 = r.energy_j[:, 0]
+    assert np.all(r.energy_j.max(axis=1) < e0 + EXTRA_ENERGY_J), r.energy_j.max(axis=1)
+    assert np.all(_fitness(r, snake) < EXPLOIT_FITNESS), _fitness(r, snake)
+    assert np.all(r.max_speed_m_s < 10.0)
+    rest = _last_second_speed(r, snake)[[1, 3, 4]]
+    assert np.all(rest < REST_M_S), rest
+
+
+def _constant_limit_poses(snake: SnakeConfig, rng: np.random.Generator, n: int) -> np.ndarray:
+    """n constant tables [n, steps, joints, 2], each joint axis at -limit, 0 or +limit; every
+    other table has all vertical axes at one limit (curled down into the ground or up over
+    itself, alternately), the class that exploited the earlier solver most."""
+    lim = snake.joint_limit_rad
+    vals = rng.integers(-1, 2, (n, 1, snake.n_joints, 2)) * lim
+    curl = np.arange(n) % 2 == 1
+    vals[curl, :, :, 1] = np.where(np.arange(n)[curl] % 4 == 1, -lim, lim)[:, None, None]
+    return np.broadcast_to(vals, (n, snake.n_steps, snake.n_joints, 2)).astype(np.float32)
+
+
+def _rubble(rng: np.random.Generator) -> Scene:
+    """Low boxes (1-4 cm) scattered under and around the initial pose."""
+    lo = np.column_stack([rng.uniform(-1.0, 1.0, (40, 2)), np.zeros(40)])
+    size = np.column_stack([rng.uniform(0.03, 0.12, (40, 2)), rng.uniform(0.01, 0.04, 40)])
+    return Scene("rubble", np.stack([lo, lo + size], axis=1))
+
+
+@pytest.mark.parametrize("scene_name", ["flat", "challenging", "rubble"])
+def test_constant_poses_at_the_limits_come_to_rest(scene_name):
+    """A constant desired pose, however infeasible (curled into the ground or into itself), must
+    settle: no energy gained beyond the servos' own work, no travel, at rest by the end."""
+    snake = SnakeConfig()
+    rng = np.random.default_rng(6)
+    n = 200 if scene_name == "flat" else 60
+    tab = _constant_limit_poses(snake, rng, n)
+    if scene_name == "rubble":
+        r = simulate(tab, snake, scene=_rubble(rng), drop_height_m=0.05)
+    else:
+        r = simulate(tab, snake, scene=Scene.by_name(scene_name, snake, seed=0))
+    assert np.all(r.energy_j.max(axis=1) < r.energy_j[:, 0] + EXTRA_ENERGY_J), r.energy_j.max()
+    assert _fitness(r, snake).max() < EXPLOIT_FITNESS
+    assert _last_second_speed(r, snake).max() < REST_M_S
+    assert r.max_penetration_m.max() < PENETRATION_TOL_M
