@@ -3,7 +3,8 @@
 # Usage on the device, after Warp and the wheels are unpacked into /tmp/site:
 #   bash bench/device_run.sh core      # CUDA smoke, throughput, CPU/CUDA agreement, evolve, Fig. 5
 #   bash bench/device_run.sh investigate  # resource use, CPU/CUDA outliers, throughput, evolve
-#   bash bench/device_run.sh mujoco    # the Fig. 5 experiment, MuJoCo Warp beside snakewarp
+#   bash bench/device_run.sh final        # the Fig. 5 experiment and a full evolution
+#   bash bench/device_run.sh mujoco       # MuJoCo Warp beside snakewarp, the largest population
 # Each step's output goes to $OUT/<step>.txt; a failing step does not stop the others.
 set -u
 export PYTHONPATH=/tmp/site:$PWD${PYTHONPATH:+:$PYTHONPATH}
@@ -43,9 +44,14 @@ np.float32), s, device='cuda:0').com[:, -1])"
     step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4 --out /tmp/evolve_run
     cp /tmp/evolve_run/best.xml "$OUT/evolve_best.xml"; cp /tmp/evolve_run/stats.jsonl "$OUT/"
     ;;
-  mujoco)
+  final)  # after the energy fix: the Fig. 5 experiment and a full evolution
     step experiment python3 bench/experiment.py --device cuda:0 --runs 10
+    step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4
+    ;;
+  mujoco)  # MuJoCo Warp beside snakewarp; the largest population that fits (2-step trials)
     step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
       --mujoco-max-pop 2000
+    step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
+import hardkit; [print(r) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
     ;;
 esac

@@ -25,7 +25,7 @@ def _user_errors():
     from snakewarp.rundir import RunDirError
 
     return (lpcsg.GrammarError, lpcsg.TreeError, ConfigError, RunDirError, ValueError,
-            FileNotFoundError)
+            FileNotFoundError, MemoryError)
 
 
 def _write_failure(e: OSError) -> str:
@@ -48,6 +48,8 @@ def _run_with_progress(runs, plain: Optional[bool] = None) -> bool:
     except OSError as e:
         _fail(f"{_write_failure(e)}; continue with `snakewarp resume {runs[0].path}` once "
               "it is fixed")
+    except MemoryError as e:
+        _fail(str(e))
     finally:
         for r in runs:
             r.rundir.close()
@@ -269,6 +271,8 @@ def experiment(
     except OSError as e:
         _fail(f"{_write_failure(e)}; continue with `snakewarp experiment {name} --out {out} "
               "--resume` once it is fixed")
+    except MemoryError as e:
+        _fail(str(e))
     except _user_errors() as e:
         _fail(str(e))
     if report:

@@ -29,7 +29,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 class SnakeConfig(BaseModel):
     """Morphology, actuation, contact and timing of the simulated Snakebot (SI units)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     n_segments: int = Field(15, ge=2, le=64, description="number of spheres in the chain")
     radius_m: float = Field(0.05, gt=0, description="sphere radius")

@@ -44,6 +44,23 @@ class Rollout:
     max_speed_m_s: np.ndarray
 
 
+def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
+    """Refuse, with the largest population that would fit, a population whose arrays would not
+    fit the device's free memory (the GPU's, or the host's available RAM on CPU)."""
+    dev = wp.get_device(device)
+    if dev.is_cpu:
+        free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    else:
+        free = dev.free_memory
+    need = pop * bytes_per_snake
+    if need > 0.9 * free:
+        raise MemoryError(
+            f"simulate: {pop} snakes need {need / 2**30:.1f} GiB on {device} but "
+            f"{free / 2**30:.1f} GiB are free; at most about {int(0.9 * free // bytes_per_snake)}"
+            " snakes fit in one call"
+        )
+
+
 def _ensure_loaded(device: str) -> None:
     with _LOCK:
         if device not in _LOADED:
@@ -88,7 +105,6 @@ def simulate(
         if not 0 <= int(j) < snake.n_joints:
             raise ValueError(f"simulate: dead joint {j} outside 0..{snake.n_joints - 1}")
         dead[int(j)] = 1
-    a = np.ascontiguousarray(a, dtype=np.float32)
     boxes = np.asarray(scene.boxes, dtype=np.float32).reshape(-1, 2, 3)
     n_boxes = boxes.shape[0]
     # Warp arrays must not be empty-shaped in a launch; a dummy box is never looked at (n_boxes=0)
@@ -113,38 +129,24 @@ def simulate(
             return wp.zeros((shape[1], shape[0]), dtype=dtype, device=device).transpose()
         return z(shape, dtype)
 
+    J = snake.n_joints
+    # (columns per snake, dtype) of each scratch array, in the kernel's argument order
+    layout = [
+        *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
+        (2 * J, float), (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
+        *[(n, wp.mat33)] * 3, (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
+        *[(J, wp.spatial_matrix)] * 4, *[(J, wp.spatial_vector)] * 5, *[(J, wp.vec2)] * 3,
+        (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
+    ]
+    per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
+        (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 12)
+    _check_fits(pop, per_snake, device)
+    a = np.ascontiguousarray(a, dtype=np.float32)
     d_angles = wp.array(a, dtype=float, device=device)
     d_dead = wp.array(dead, dtype=int, device=device)
     d_lo = wp.array(np.ascontiguousarray(box_pad[:, 0]), dtype=wp.vec3, device=device)
     d_hi = wp.array(np.ascontiguousarray(box_pad[:, 1]), dtype=wp.vec3, device=device)
-    scratch = [
-        scratch_array((pop, n), wp.vec3),
-        scratch_array((pop, n), wp.quat),
-        scratch_array((pop, n), wp.vec3),
-        scratch_array((pop, n), wp.vec3),
-        scratch_array((pop, n), wp.vec3),
-        scratch_array((pop, n), wp.quat),
-        scratch_array((pop, 2 * snake.n_joints), float),
-        scratch_array((pop, 2 * n), wp.vec3),
-        scratch_array((pop, 2 * n), float),
-        scratch_array((pop, 2 * n), float),
-        scratch_array((pop, 2 * n), int),
-        *[scratch_array((pop, n), wp.mat33) for _ in range(3)],
-        scratch_array((pop, snake.n_joints), wp.vec3),
-        scratch_array((pop, snake.n_joints), wp.vec3),
-        scratch_array((pop, snake.n_joints), wp.mat33),
-        *[scratch_array((pop, snake.n_joints), wp.spatial_matrix) for _ in range(4)],
-        *[scratch_array((pop, snake.n_joints), wp.spatial_vector) for _ in range(5)],
-        scratch_array((pop, snake.n_joints), wp.vec2),
-        scratch_array((pop, snake.n_joints), wp.vec2),
-        scratch_array((pop, snake.n_joints), wp.vec2),
-        scratch_array((pop, cap), int),
-        scratch_array((pop, cap), int),
-        scratch_array((pop, cap), wp.vec3),
-        scratch_array((pop, cap), float),
-        scratch_array((pop, cap), float),
-        scratch_array((pop, cap), float),
-    ]
+    scratch = [scratch_array((pop, k), t) for k, t in layout]
     d_com = z((pop, steps + 1), wp.vec3)
     d_segs = z((pop, steps + 1, n) if rec else (1, 1, 1), wp.vec3)
     d_energy = z((pop, steps + 1), float)

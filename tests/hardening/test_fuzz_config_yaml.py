@@ -109,8 +109,6 @@ def test_huge_integer_is_a_config_error(tmp_path):
     _refused_as_config_error(tmp_path, "seed: " + "9" * 5000 + "\n")
 
 
-@pytest.mark.xfail(strict=True, reason="SnakeConfig float fields with only a lower bound "
-                   "accept inf (pydantic allows it unless allow_inf_nan=False; snakewarp/snake.py)")
 @pytest.mark.parametrize("text", ["snake: {radius_m: .inf}\n", "snake: {mass_kg: .inf}\n",
                                   "snake: {dt_control_s: .inf}\n",
                                   "snake: {gravity_m_s2: .inf}\n"])

@@ -357,3 +357,11 @@ def test_constant_poses_at_the_limits_come_to_rest(scene_name):
     assert _fitness(r, snake).max() < EXPLOIT_FITNESS
     assert _last_second_speed(r, snake).max() < REST_M_S
     assert r.max_penetration_m.max() < PENETRATION_TOL_M
+
+
+def test_population_too_large_for_memory_is_refused_with_the_largest_that_fits():
+    snake = SnakeConfig(n_steps=1)
+    huge = np.broadcast_to(np.zeros((1, 1, snake.n_joints, 2), np.float32),
+                           (10**10, 1, snake.n_joints, 2))
+    with pytest.raises(MemoryError, match=r"snakes need .* GiB on cpu .* at most about \d+"):
+        simulate(huge, snake)
