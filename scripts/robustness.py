@@ -210,8 +210,10 @@ def fuzz(table: Table, n: int, work: Path) -> None:
         p = work / "special.yaml"
         p.write_bytes(data)
         outcome, seconds = _timed_call(lambda p=p: load_config(p))
+        # a UTF-16 file is a valid YAML document (PyYAML decodes it); all others must be refused
+        expected = ("accepted", "ConfigError") if name == "UTF-16 file" else ("ConfigError",)
         table.add("config YAML", name, 1, f"{outcome} in {seconds * 1e3:.1f} ms",
-                  outcome != "ConfigError" or seconds > 1.0)
+                  outcome not in expected or seconds > 1.0)
 
     sources = hk.project_sources()
     hits = [f"{p.relative_to(hk.ROOT)}:{h}" for p in sources for h in hk.unsafe_loader_lines(p)]
