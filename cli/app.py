@@ -35,9 +35,12 @@ def _write_failure(e: OSError) -> str:
 
 def _run_with_progress(runs, plain: Optional[bool] = None) -> bool:
     """Advance runs to the end with a progress display; False if stopped by Ctrl-C."""
+    import warp as wp
+
     from cli.progress import GenerationProgress
     from snakewarp.runner import run_until_done
 
+    wp.init()  # before the live display, so Warp's start-up warnings do not tear it
     try:
         with GenerationProgress(plain=plain) as progress:
             run_until_done(runs, on_generation=progress)
@@ -259,9 +262,12 @@ def experiment(
             run_ray(specs, ray_address, batch, on_done=lambda p, b: typer.echo(
                 f"{p}: best {b:.3f}", err=True))
         else:
+            import warp as wp
+
             from cli.progress import GenerationProgress
             from snakewarp.experiment import run_local
 
+            wp.init()  # before the live display, so Warp's start-up warnings do not tear it
             with GenerationProgress(plain=plain) as progress:
                 run_local(specs, on_generation=progress)
     except KeyboardInterrupt:
