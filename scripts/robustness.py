@@ -95,6 +95,25 @@ def _summary(counts: Counter, good: tuple[str, ...]) -> tuple[str, bool]:
     return ", ".join(parts), bad
 
 
+def _counted(by_kind: dict, check):
+    """Wrap ``check(value) -> outcome`` into a checker of ``(kind, value)`` pairs that counts each
+    outcome, broken contract or escaped exception under its kind (and re-raises failures)."""
+    def run(kind_value):
+        kind, value = kind_value
+        try:
+            outcome = check(value)
+        except AssertionError:
+            by_kind[kind]["contract violated"] += 1
+            raise
+        except Exception as e:
+            by_kind[kind][f"{type(e).__name__} escaped"] += 1
+            raise
+        by_kind[kind][outcome] += 1
+        return outcome
+
+    return run
+
+
 def _timed_call(fn) -> tuple[str, float]:
     t0 = time.perf_counter()
     try:
@@ -117,18 +136,7 @@ def fuzz(table: Table, n: int, work: Path) -> None:
     # genotype XML, by kind of input
     by_kind: dict[str, Counter] = defaultdict(Counter)
 
-    def check_xml(kind_doc):
-        kind, doc = kind_doc
-        try:
-            outcome = hk.check_genotype(doc, g)
-        except AssertionError:
-            by_kind[kind]["contract violated"] += 1
-            raise
-        except Exception as e:
-            by_kind[kind][f"{type(e).__name__} escaped"] += 1
-            raise
-        by_kind[kind][outcome] += 1
-        return outcome
+    check_xml = _counted(by_kind, lambda doc: hk.check_genotype(doc, g))
 
     counts, slowest, failures = _run_strategy(hk.genotype_xml(pool), n, check_xml)
     for kind, c in sorted(by_kind.items()):
@@ -156,20 +164,12 @@ def fuzz(table: Table, n: int, work: Path) -> None:
     # config YAML
     by_kind = defaultdict(Counter)
 
-    def check_yaml(kind_text):
-        kind, text = kind_text
+    def load_text(text):
         p = work / "fuzz.yaml"
         p.write_text(text, encoding="utf-8")
-        try:
-            outcome = hk.check_config(p)
-        except AssertionError:
-            by_kind[kind]["contract violated"] += 1
-            raise
-        except Exception as e:
-            by_kind[kind][f"{type(e).__name__} escaped"] += 1
-            raise
-        by_kind[kind][outcome] += 1
-        return outcome
+        return hk.check_config(p)
+
+    check_yaml = _counted(by_kind, load_text)
 
     counts, slowest, failures = _run_strategy(hk.config_document(), n, check_yaml)
     for kind, c in sorted(by_kind.items()):
@@ -177,13 +177,12 @@ def fuzz(table: Table, n: int, work: Path) -> None:
         table.add("config YAML", f"`load_config`, {kind}", sum(c.values()), text, bad)
     table.notes += [f"config YAML failure: {f}" for f in failures]
     by_kind = defaultdict(Counter)
+    check_dumped = _counted(by_kind, load_text)
 
     def check_mapping(doc):
         import yaml
 
-        p = work / "fuzz.yaml"
-        p.write_text(yaml.safe_dump(doc))
-        return check_yaml(("mapping of real fields", p.read_text()))
+        return check_dumped(("mapping of real fields", yaml.safe_dump(doc)))
 
     _run_strategy(hk.config_mapping(), n, check_mapping)
     for kind, c in sorted(by_kind.items()):
