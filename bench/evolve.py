@@ -69,8 +69,7 @@ def main(argv=None) -> int:
     grammar_text = (ROOT / "grammars" / "snake.bnf").read_text()
     with tempfile.TemporaryDirectory() as tmp:
         run = start_run(Path(args.out) if args.out else Path(tmp) / "run", cfg, grammar_text)
-        ev = TimedEvaluator(SnakeEvaluator(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness,
-                                           cfg.damage, cfg.device))
+        ev = TimedEvaluator(SnakeEvaluator.from_config(cfg))
         ev.inner(["time ; time"])  # compile / load kernels outside the timing
         t0 = time.perf_counter()
         run_until_done([run], evaluators={evaluator_key(cfg): ev})

@@ -48,8 +48,7 @@ def main(argv=None) -> int:
         out = Path(args.out or Path(tmp) / args.name)
         specs = spread(plan_experiment(args.name, out, grammar_text, args.runs, cfg), devices)
         # baseline: generation 0 of every run, one launch per run vs one launch for all
-        evs = {d: SnakeEvaluator(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, 0, d)
-               for d in devices}
+        evs = {d: SnakeEvaluator.from_config(merge(cfg, {"device": d})) for d in devices}
         pops = []
         for s in specs:
             engine = lpcsg.GPEngine(grammar, s.cfg.gp)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,6 +13,9 @@ from snakewarp.fitness import fitness
 from snakewarp.physics import Rollout, simulate
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
+
+if TYPE_CHECKING:
+    from snakewarp.config import EvolveConfig
 
 
 #: No sphere of the default robot legitimately moves this fast (the physics tests see at most
@@ -38,6 +42,11 @@ class SnakeEvaluator:
         self.device = device
         #: trials scored 0 because the simulation became implausible (see ``plausible``)
         self.implausible = 0
+
+    @classmethod
+    def from_config(cls, cfg: EvolveConfig) -> SnakeEvaluator:
+        """The evaluator of a run's settings (robot, scene, fitness, damage, device)."""
+        return cls(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device)
 
     def rollout(self, phenotypes: Sequence[str], record: str = "com") -> Rollout:
         """Simulate the trial of every phenotype; see ``snakewarp.simulate``."""

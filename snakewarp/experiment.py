@@ -83,7 +83,7 @@ def _healthy_best(cfg: EvolveConfig, seeds: Sequence[str], grammar_text: str) ->
 
     grammar = lpcsg.Grammar.from_text(grammar_text)
     phenotypes = [lpcsg.phenotype(lpcsg.from_xml(xml, grammar)) for xml in seeds]
-    ev = SnakeEvaluator(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, 0, cfg.device)
+    ev = SnakeEvaluator.from_config(merge(cfg, {"damage": 0}))
     return float(ev(phenotypes).max())
 
 

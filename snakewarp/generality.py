@@ -41,8 +41,7 @@ def evaluate_generality(adapted_dir: str | Path, out_dir: str | Path,
     result: dict = {"adapted": str(adapted_dir), "scenes": {}}
     for scene in scenes:
         scfg = merge(cfg, {"scene": scene})
-        ev = SnakeEvaluator(scfg.snake, scene, scfg.scene_seed, scfg.fitness, scfg.damage,
-                            scfg.device)
+        ev = SnakeEvaluator.from_config(scfg)
         result["scenes"][scene] = {}
         for name, xmls in sets.items():
             trees = [lpcsg.from_xml(x, grammar) for x in xmls]

@@ -55,7 +55,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     cfg = merge(genotype.cfg, {"scene": scene, "damage": damage})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    ev = SnakeEvaluator(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device)
+    ev = SnakeEvaluator.from_config(cfg)
     phen = lpcsg.phenotype(genotype.tree)
     roll = ev.rollout([phen], record="segments")
     fit = float(ev.score(roll)[0])

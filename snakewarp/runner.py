@@ -197,9 +197,7 @@ def advance(runs: Sequence[Run], evaluators: dict[tuple, SnakeEvaluator],
     jobs, asked_by_group = [], []
     for (key, worker), group in groups.items():
         if key not in evaluators:
-            c = group[0].cfg
-            evaluators[key] = SnakeEvaluator(c.snake, c.scene, c.scene_seed, c.fitness,
-                                             c.damage, c.device)
+            evaluators[key] = SnakeEvaluator.from_config(group[0].cfg)
         asked = [run.engine.ask(run.state) for run in group]
         asked_by_group.append(asked)
         jobs.append((worker, evaluators[key],
