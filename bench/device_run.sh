@@ -1,10 +1,9 @@
 #!/usr/bin/env bash
 # The GPU benchmarks as run on the lent device (see ../shared/gpu/README.md for bringing Warp).
 # Usage on the device, after Warp and the wheels are unpacked into /tmp/site:
-#   bash bench/device_run.sh core      # CUDA smoke, throughput, CPU/CUDA agreement, evolve, Fig. 5
-#   bash bench/device_run.sh investigate  # resource use, CPU/CUDA outliers, throughput, evolve
-#   bash bench/device_run.sh final        # the Fig. 5 experiment and a full evolution
-#   bash bench/device_run.sh mujoco       # MuJoCo Warp beside snakewarp, the largest population
+#   bash bench/device_run.sh speed   # CUDA smoke, launch shapes, throughput, a full evolution
+#   bash bench/device_run.sh scale   # the Fig. 5 experiment (kept as experiment.tar.xz), the
+#                                    # largest population, MuJoCo Warp beside snakewarp
 # Each step's output goes to $OUT/<step>.txt; a failing step does not stop the others.
 set -u
 export PYTHONPATH=/tmp/site:$PWD${PYTHONPATH:+:$PYTHONPATH}
@@ -20,38 +19,24 @@ step() {  # step NAME COMMAND...: run, log, time
 }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader >"$OUT/gpu.txt"
 cat "$OUT/gpu.txt"
-case "${1:-core}" in
-  core)
-    step smoke python3 -c "import warp as wp, numpy as np; from snakewarp.physics import simulate; \
+case "${1:-speed}" in
+  speed)
+    step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
 from snakewarp.gaits import sidewinding; from snakewarp.snake import SnakeConfig; s=SnakeConfig(); \
 a=np.stack([sidewinding(s)]*4); c=simulate(a, s, device='cuda:0').com; g=simulate(a, s).com; \
 print('cuda', c[:, -1], 'cpu', g[:, -1])"
-    step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
-      --mujoco-max-pop 0
-    step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0
-    step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4
-    step experiment python3 bench/experiment.py --device cuda:0 --runs 10
-    ;;
-  investigate)  # CUDA resource use, CPU/CUDA outliers, throughput, a full evolution
-    step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
-from snakewarp.snake import SnakeConfig; s=SnakeConfig(); print(simulate(np.zeros((2,180,14,2), \
-np.float32), s, device='cuda:0').com[:, -1])"
-    step resources bash -c 'for f in $(find $HOME/.cache/warp -name "*snakewarp*cubin"); do \
-      echo $f; cuobjdump -res-usage $f | grep -A1 simulate_snakes; done'
-    step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
-    step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+    step block_dim python3 bench/block_dim.py --pops 200 4000 20000 --steps 30
+    step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 4000 20000 \
       --mujoco-max-pop 0
     step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4 --out /tmp/evolve_run
-    cp /tmp/evolve_run/best.xml "$OUT/evolve_best.xml"; cp /tmp/evolve_run/stats.jsonl "$OUT/"
+    cp /tmp/evolve_run/stats.jsonl "$OUT/evolve_stats.jsonl"
     ;;
-  final)  # after the energy fix: the Fig. 5 experiment and a full evolution
-    step experiment python3 bench/experiment.py --device cuda:0 --runs 10
-    step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4
-    ;;
-  mujoco)  # MuJoCo Warp beside snakewarp; the largest population that fits (2-step trials)
-    step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
-      --mujoco-max-pop 2000
+  scale)
+    step experiment python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/fig5-any
+    tar -C /tmp -cJf "$OUT/experiment.tar.xz" --exclude=checkpoint.json fig5-any
     step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
 import hardkit; [print(r) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
+    step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
+      --mujoco-max-pop 2000
     ;;
 esac

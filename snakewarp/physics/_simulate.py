@@ -18,9 +18,13 @@ from snakewarp.snake import SnakeConfig
 __all__ = ["Rollout", "simulate"]
 
 _LOCK = threading.Lock()
-#: tests set this to check that the GPU's transposed scratch layout gives the same result on CPU
-_COALESCE_ON_CPU = False
-_LOADED: set[str] = set()
+#: scratch layout: "auto" (interleaved for GPU blocks of a warp or more, else per snake), or
+#: forced "snake" / "interleaved" (tests check that both give the same result; benches compare)
+_LAYOUT: Literal["auto", "snake", "interleaved"] = "auto"
+_LOADED: set[tuple[str, int | None]] = set()
+#: registers per thread of the kernel on sm_90 (cuobjdump -res-usage: 255), so at most
+#: 65536 / 255 threads per block
+MAX_BLOCK_DIM = 256
 
 
 @dataclass(frozen=True)
@@ -61,11 +65,26 @@ def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
         )
 
 
-def _ensure_loaded(device: str) -> None:
+def cuda_block_dim(pop: int, sm_count: int) -> int:
+    """Threads per block that spread ``pop`` snakes evenly over ``sm_count`` multiprocessors.
+
+    Each thread simulates one snake serially and is bound by the latency of its own chain solve,
+    not by throughput, so the fastest launch puts as few snakes on each SM as possible: about
+    ceil(pop / sm_count), in whole warps from 32 up, at most ``MAX_BLOCK_DIM``. Few threads per
+    SM also keep each snake's ~20 kB of scratch in that SM's L1 cache. Warp's default of 256
+    would put a population of 200 on a single SM of the H100's 132.
+    """
+    per_sm = -(-pop // max(sm_count, 1))
+    if per_sm >= 32:
+        per_sm = -(-per_sm // 32) * 32
+    return max(1, min(per_sm, MAX_BLOCK_DIM))
+
+
+def _ensure_loaded(device: str, block_dim: int | None) -> None:
     with _LOCK:
-        if device not in _LOADED:
-            wp.load_module(module="snakewarp.physics._kernels", device=device)
-            _LOADED.add(device)
+        if (device, block_dim) not in _LOADED:
+            wp.load_module(module="snakewarp.physics._kernels", device=device, block_dim=block_dim)
+            _LOADED.add((device, block_dim))
 
 
 def simulate(
@@ -77,6 +96,7 @@ def simulate(
     dead_joints: tuple[int, ...] | list[int] = (),
     drop_height_m: float = 0.0,
     threads: int | None = None,
+    block_dim: int | None = None,
 ) -> Rollout:
     """Simulate a population of snakes for ``steps = angles.shape[1]`` control steps.
 
@@ -86,6 +106,8 @@ def simulate(
     dead_joints: joint indices (0 = next to the head) whose actuators are dead: limp, limits kept.
     drop_height_m: the straight initial pose is lifted by this much above resting on the ground.
     threads: CPU only, how many host threads share the population (default os.cpu_count()).
+    block_dim: CUDA only, snakes per thread block (default ``cuda_block_dim``: spread over all
+        SMs). Each value is compiled once per process and cached on disk.
     Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
     """
     snake = SnakeConfig() if snake is None else snake
@@ -110,8 +132,15 @@ def simulate(
     # Warp arrays must not be empty-shaped in a launch; a dummy box is never looked at (n_boxes=0)
     box_pad = boxes if n_boxes else np.zeros((1, 2, 3), np.float32)
 
-    device = str(wp.get_device(device))
-    _ensure_loaded(device)
+    dev = wp.get_device(device)
+    device = str(dev)
+    if block_dim is not None and not 1 <= int(block_dim) <= MAX_BLOCK_DIM:
+        raise ValueError(f"simulate: block_dim must be in 1..{MAX_BLOCK_DIM}, got {block_dim}")
+    if dev.is_cpu:
+        block_dim = None  # a CPU launch runs its threads one after another: nothing to choose
+    elif block_dim is None:
+        block_dim = cuda_block_dim(pop, dev.sm_count)
+    _ensure_loaded(device, block_dim)
     n = snake.n_segments
     cap = n * CONTACTS_PER_SEGMENT
     rec = record == "segments"
@@ -119,10 +148,14 @@ def simulate(
     def z(shape, dtype):
         return wp.zeros(shape, dtype=dtype, device=device)
 
-    # Scratch rows are per snake ([pop, k]). On a GPU neighbouring threads are neighbouring
-    # snakes, so the arrays are stored [k, pop] and viewed transposed: loads coalesce. On CPU a
-    # thread walks one snake, which wants that snake's row contiguous.
-    coalesce = not wp.get_device(device).is_cpu or _COALESCE_ON_CPU
+    # Scratch rows are per snake ([pop, k]). In a GPU block of a warp or more, neighbouring
+    # threads are neighbouring snakes, so the arrays are stored [k, pop] and viewed transposed:
+    # a warp's loads coalesce. A CPU thread, or a GPU block of a few snakes, walks one snake at a
+    # time and wants that snake's row contiguous in cache.
+    if _LAYOUT == "auto":
+        coalesce = block_dim is not None and block_dim >= 32
+    else:
+        coalesce = _LAYOUT == "interleaved"
 
     def scratch_array(shape, dtype):
         if coalesce:
@@ -210,7 +243,7 @@ def simulate(
             for t in workers:
                 t.join()
     else:
-        wp.launch(simulate_snakes, dim=pop, inputs=args(0), device=device)
+        wp.launch(simulate_snakes, dim=pop, inputs=args(0), device=device, block_dim=block_dim)
         wp.synchronize_device(device)
 
     return Rollout(

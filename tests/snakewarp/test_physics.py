@@ -266,15 +266,34 @@ def test_api_shapes_and_errors():
 
 
 def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
-    """CUDA stores scratch rows transposed for coalescing; the same layout on CPU must agree."""
+    """Large CUDA blocks store scratch rows interleaved for coalescing; that layout must agree."""
     import snakewarp.physics._simulate as sim
 
     snake = SnakeConfig(n_steps=20)
     tab = _extreme_tables(snake, np.random.default_rng(5), 4)
     contiguous = simulate(tab, snake, scene=Scene.pile(snake, 0), record="segments")
-    monkeypatch.setattr(sim, "_COALESCE_ON_CPU", True)
+    monkeypatch.setattr(sim, "_LAYOUT", "interleaved")
     transposed = simulate(tab, snake, scene=Scene.pile(snake, 0), record="segments")
     assert np.array_equal(contiguous.segments, transposed.segments)
+
+
+@pytest.mark.parametrize(
+    ("pop", "sms", "expected"),
+    [(1, 132, 1), (200, 132, 2), (4000, 132, 31), (4225, 132, 64), (20000, 132, 160),
+     (10**6, 132, 256), (200, 0, 224)],
+)
+def test_cuda_block_dim_spreads_the_population_over_every_sm(pop, sms, expected):
+    from snakewarp.physics._simulate import MAX_BLOCK_DIM, cuda_block_dim
+
+    b = cuda_block_dim(pop, sms)
+    assert b == min(expected, MAX_BLOCK_DIM)
+    if sms and b < MAX_BLOCK_DIM:
+        assert -(-pop // b) <= sms  # one block per SM is enough
+
+
+def test_block_dim_is_checked():
+    with pytest.raises(ValueError, match="block_dim"):
+        simulate(np.zeros((1, 2, 14, 2), np.float32), block_dim=0)
 
 
 # Phenotypes that genetic programming found to exploit an earlier solver (it let self contacts

@@ -1,0 +1,95 @@
+"""GPU launch shape: seconds per trial for snakes per thread block and scratch layout.
+
+    python bench/block_dim.py [--device cuda:0] [--pops 200 4000 20000] [--steps 30]
+
+Each thread simulates one snake serially, so a launch is bound by one thread's latency and by
+how the population lands on the multiprocessors. For every population the table times one trial
+(``--steps`` control steps, full-length trials scale linearly) at several block sizes and both
+scratch layouts (``snake``: each snake's rows contiguous; ``interleaved``: stored [k, pop] so a
+warp's loads coalesce), with the ratio against Warp's default launch (256 threads per block,
+interleaved) measured in the same run. ``auto`` is what ``simulate`` picks (``cuda_block_dim``).
+Every block size is a separate compile; they are built in parallel processes first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.throughput import gait_tables  # noqa: E402
+from snakewarp.physics import _simulate as sim  # noqa: E402
+from snakewarp.snake import SnakeConfig  # noqa: E402
+
+WARP_DEFAULT = 256
+
+
+def candidates(pop: int, sm_count: int) -> list[int]:
+    """Block sizes worth timing for a population: the auto choice, its neighbours, the default."""
+    auto = sim.cuda_block_dim(pop, sm_count)
+    near = {max(1, auto // 4), max(1, auto // 2), auto, min(2 * auto, sim.MAX_BLOCK_DIM), 32}
+    return sorted(near | {WARP_DEFAULT})
+
+
+def precompile(block_dims: list[int], device: str) -> None:
+    """Build every block-size variant of the physics module at once, one process each."""
+    code = (
+        "import sys, warp as wp; wp.config.quiet = True; import snakewarp.physics._kernels; "
+        f"wp.load_module('snakewarp.physics._kernels', device='{device}', "
+        "block_dim=int(sys.argv[1]))"
+    )
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(b)]) for b in block_dims]
+    for p in procs:
+        p.wait()
+
+
+def time_trial(tables, snake: SnakeConfig, device: str, block_dim: int, layout: str) -> float:
+    sim._LAYOUT = layout
+    sim.simulate(tables[:1, :2], snake, device=device, block_dim=block_dim)  # load the variant
+    t0 = time.perf_counter()
+    sim.simulate(tables, snake, device=device, block_dim=block_dim)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--pops", nargs="+", type=int, default=[200, 4000, 20000])
+    ap.add_argument("--steps", type=int, default=30)
+    args = ap.parse_args()
+    import warp as wp
+
+    dev = wp.get_device(args.device)
+    if dev.is_cpu:
+        sys.exit("bench/block_dim.py: needs a CUDA device (a CPU launch has no blocks)")
+    snake = SnakeConfig(n_steps=args.steps)
+    plan = {pop: candidates(pop, dev.sm_count) for pop in args.pops}
+    t0 = time.perf_counter()
+    precompile(sorted({b for bs in plan.values() for b in bs}), args.device)
+    print(f"{dev.name}, {dev.sm_count} SMs; {args.steps} control steps x {snake.substeps} "
+          f"substeps per trial; variants compiled in {time.perf_counter() - t0:.0f} s")
+    print(f"{'pop':>6s} {'block':>5s} {'layout':>11s} {'s/trial':>8s} {'x default':>9s}")
+    rng = np.random.default_rng(0)
+    for pop, block_dims in plan.items():
+        tables = gait_tables(snake, pop, rng)
+        base = time_trial(tables, snake, args.device, WARP_DEFAULT, "interleaved")
+        auto = sim.cuda_block_dim(pop, dev.sm_count)
+        for b in block_dims:
+            for layout in ("snake", "interleaved"):
+                sec = base if (b, layout) == (WARP_DEFAULT, "interleaved") else time_trial(
+                    tables, snake, args.device, b, layout)
+                tag = " auto" if b == auto and layout == ("interleaved" if b >= 32 else "snake") \
+                    else ""
+                print(f"{pop:6d} {b:5d} {layout:>11s} {sec:8.3f} {base / sec:8.2f}x{tag}",
+                      flush=True)
+    sim._LAYOUT = "auto"
+
+
+if __name__ == "__main__":
+    main()
