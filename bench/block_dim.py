@@ -31,10 +31,11 @@ WARP_DEFAULT = 256
 
 
 def candidates(pop: int, sm_count: int) -> list[int]:
-    """Block sizes worth timing for a population: the auto choice, its neighbours, the default."""
+    """Block sizes worth timing for a population: the auto choice, powers of two from a quarter
+    of it up to Warp's default, and the one-block-per-SM shape ceil(pop / sm_count)."""
     auto = sim.cuda_block_dim(pop, sm_count)
-    near = {max(1, auto // 4), max(1, auto // 2), auto, min(2 * auto, sim.MAX_BLOCK_DIM), 32}
-    return sorted(near | {WARP_DEFAULT})
+    per_sm = min(-(-pop // sm_count), sim.MAX_BLOCK_DIM)
+    return sorted({2**k for k in range(9) if 4 * 2**k >= auto} | {auto, per_sm})
 
 
 def precompile(block_dims: list[int], device: str) -> None:

@@ -23,8 +23,9 @@ _LOCK = threading.Lock()
 _LAYOUT: Literal["auto", "snake", "interleaved"] = "auto"
 _LOADED: set[tuple[str, int | None]] = set()
 #: registers per thread of the kernel on sm_90 (cuobjdump -res-usage: 255), so at most
-#: 65536 / 255 threads per block
+#: 65536 / 255 threads per block, and at most 8 warps resident on one SM whatever their width
 MAX_BLOCK_DIM = 256
+RESIDENT_WARPS_PER_SM = 8
 
 
 @dataclass(frozen=True)
@@ -66,18 +67,18 @@ def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
 
 
 def cuda_block_dim(pop: int, sm_count: int) -> int:
-    """Threads per block that spread ``pop`` snakes evenly over ``sm_count`` multiprocessors.
+    """Threads per block for ``pop`` snakes on a GPU of ``sm_count`` multiprocessors.
 
-    Each thread simulates one snake serially and is bound by the latency of its own chain solve,
-    not by throughput, so the fastest launch puts as few snakes on each SM as possible: about
-    ceil(pop / sm_count), in whole warps from 32 up, at most ``MAX_BLOCK_DIM``. Few threads per
-    SM also keep each snake's ~20 kB of scratch in that SM's L1 cache. Warp's default of 256
-    would put a population of 200 on a single SM of the H100's 132.
+    Each thread simulates one snake serially, so a launch is bound by the latency of one warp's
+    instruction stream, and that stream is longer the more its lanes diverge (contacts, active
+    sets and loop lengths differ between snakes). Register use allows 8 warps per SM however
+    few lanes each has, so the fastest shape fills those 8 warp slots of every SM with as few
+    snakes per warp as the population allows: ceil(pop / (8 * sm_count)) per block, at most
+    ``MAX_BLOCK_DIM``. Warp's default of 256 would put a population of 200 in one warp-
+    divergent block on a single SM of the H100's 132.
     """
-    per_sm = -(-pop // max(sm_count, 1))
-    if per_sm >= 32:
-        per_sm = -(-per_sm // 32) * 32
-    return max(1, min(per_sm, MAX_BLOCK_DIM))
+    per_block = -(-pop // (RESIDENT_WARPS_PER_SM * max(sm_count, 1)))
+    return max(1, min(per_block, MAX_BLOCK_DIM))
 
 
 def _ensure_loaded(device: str, block_dim: int | None) -> None:

@@ -279,16 +279,16 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
 
 @pytest.mark.parametrize(
     ("pop", "sms", "expected"),
-    [(1, 132, 1), (200, 132, 2), (4000, 132, 31), (4225, 132, 64), (20000, 132, 160),
-     (10**6, 132, 256), (200, 0, 224)],
+    [(1, 132, 1), (200, 132, 1), (2000, 132, 2), (4000, 132, 4), (20000, 132, 19),
+     (10**6, 132, 256), (200, 0, 25)],
 )
-def test_cuda_block_dim_spreads_the_population_over_every_sm(pop, sms, expected):
-    from snakewarp.physics._simulate import MAX_BLOCK_DIM, cuda_block_dim
+def test_cuda_block_dim_fills_every_sm_with_narrow_warps(pop, sms, expected):
+    from snakewarp.physics._simulate import RESIDENT_WARPS_PER_SM, cuda_block_dim
 
     b = cuda_block_dim(pop, sms)
-    assert b == min(expected, MAX_BLOCK_DIM)
-    if sms and b < MAX_BLOCK_DIM:
-        assert -(-pop // b) <= sms  # one block per SM is enough
+    assert b == expected
+    if sms and b < 256:
+        assert -(-pop // b) <= RESIDENT_WARPS_PER_SM * sms  # all blocks resident at once
 
 
 def test_block_dim_is_checked():
