@@ -26,11 +26,11 @@ from snakewarp.gaits import sidewinding; from snakewarp.snake import SnakeConfig
 a=np.stack([sidewinding(s)]*4); c=simulate(a, s, device='cuda:0').com; g=simulate(a, s).com; \
 print('cuda', c[:, -1], 'cpu', g[:, -1])"
     step block_dim python3 bench/block_dim.py --pops 200 4000 20000 --steps 30
-    step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
     step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 4000 20000 \
       --mujoco-max-pop 0
     step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4 --out /tmp/evolve_run
     cp /tmp/evolve_run/stats.jsonl "$OUT/evolve_stats.jsonl"
+    step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
     ;;
   scale)
     step experiment python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/fig5-any
