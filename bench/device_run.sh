@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # The GPU benchmarks as run on the lent device (see ../shared/gpu/README.md for bringing Warp).
 # Usage on the device, after Warp and the wheels are unpacked into /tmp/site:
+#   bash bench/device_run.sh all     # speed, then scale, most important first (one call)
 #   bash bench/device_run.sh speed   # CUDA smoke, launch shapes, throughput, a full evolution
 #   bash bench/device_run.sh scale   # the Fig. 5 experiment (kept as experiment.tar.xz), the
-#                                    # largest population, MuJoCo Warp beside snakewarp
-# Each step's output goes to $OUT/<step>.txt; a failing step does not stop the others.
+#                                    # largest population, CPU/CUDA agreement, MuJoCo Warp
+# Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
+# failing step does not stop the others.
 set -u
 export PYTHONPATH=/tmp/site:$PWD${PYTHONPATH:+:$PYTHONPATH}
 OUT=${OUT:-/tmp/out}
@@ -12,32 +14,35 @@ mkdir -p "$OUT"
 step() {  # step NAME COMMAND...: run, log, time
   local name=$1; shift
   local t0=$SECONDS
-  echo "== $name: $*" | tee -a "$OUT/log.txt"
-  "$@" >"$OUT/$name.txt" 2>&1
-  echo "== $name: rc=$? in $((SECONDS - t0)) s" | tee -a "$OUT/log.txt"
-  tail -n 25 "$OUT/$name.txt"
+  echo "== $name: $*" >>"$OUT/log.txt"
+  "$@" >>"$OUT/log.txt" 2>&1
+  echo "== $name: rc=$? in $((SECONDS - t0)) s" >>"$OUT/log.txt"
 }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader >"$OUT/gpu.txt"
 cat "$OUT/gpu.txt"
-case "${1:-speed}" in
-  speed)
-    step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
+speed() {
+  step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
 from snakewarp.gaits import sidewinding; from snakewarp.snake import SnakeConfig; s=SnakeConfig(); \
 a=np.stack([sidewinding(s)]*4); c=simulate(a, s, device='cuda:0').com; g=simulate(a, s).com; \
 print('cuda', c[:, -1], 'cpu', g[:, -1])"
-    step block_dim python3 bench/block_dim.py --pops 200 4000 20000 --steps 30
-    step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 4000 20000 \
-      --mujoco-max-pop 0
-    step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4 --out /tmp/evolve_run
-    cp /tmp/evolve_run/stats.jsonl "$OUT/evolve_stats.jsonl"
-    step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
-    ;;
-  scale)
-    step experiment python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/fig5-any
-    tar -C /tmp -cJf "$OUT/experiment.tar.xz" --exclude=checkpoint.json fig5-any
-    step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
+  step block_dim python3 bench/block_dim.py --pops 200 4000 20000 --steps 30
+  step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 4000 20000 \
+    --mujoco-max-pop 0
+  step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4 --out /tmp/evolve_run
+  cp /tmp/evolve_run/stats.jsonl "$OUT/evolve_stats.jsonl"
+}
+scale() {
+  step experiment python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/fig5-any
+  tar -C /tmp -cJf "$OUT/experiment.tar.xz" --exclude=checkpoint.json fig5-any
+  step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
 import hardkit; [print(r) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
-    step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
-      --mujoco-max-pop 2000
-    ;;
+  step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+  step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
+    --mujoco-max-pop 2000
+}
+case "${1:-all}" in
+  all) speed; scale ;;
+  speed) speed ;;
+  scale) scale ;;
 esac
+cat "$OUT/log.txt"
