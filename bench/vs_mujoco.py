@@ -16,6 +16,13 @@ each engine's shape error against the exact kinematic pose: it checks joints, se
 and self-contact without the chaos of locomotion.
 
     python bench/vs_mujoco.py [--device cpu] [--timestep 0.0001] [--gaits a,b] [--json out.json]
+
+``--runs DIR`` compares evolved gaits instead: the best-of-run genotype of every run directory
+under DIR (a run or a whole experiment), driven by its own recorded settings. Evolution selects
+whatever its simulator over-rewards, so this is the stricter test: how much of an evolved gait's
+speed is physics that another engine also finds.
+
+    python bench/vs_mujoco.py --runs runs/fig5-any --no-spread --no-poses
 """
 
 from __future__ import annotations
@@ -273,17 +280,38 @@ def format_table(rows: list[GaitRow]) -> str:
     return "\n".join(lines)
 
 
+def evolved_gaits(root: Path) -> tuple[SnakeConfig, list[str], np.ndarray]:
+    """Best-of-run gaits of every run directory under ``root``: (their common robot, names
+    relative to ``root``, angle tables [runs, steps, joints, 2])."""
+    import lpcsg
+    from snakewarp.controller import angle_table
+    from snakewarp.replay import load_genotype
+
+    dirs = sorted(p.parent for p in root.rglob("checkpoint.json"))
+    if not dirs:
+        raise SystemExit(f"bench/vs_mujoco.py: {root}: no run directory (checkpoint.json) under it")
+    genotypes = [load_genotype(d) for d in dirs]
+    snake = genotypes[0].cfg.snake
+    for g in genotypes:
+        if g.cfg.snake != snake:
+            raise SystemExit(f"bench/vs_mujoco.py: {g.source} has another robot than "
+                             f"{genotypes[0].source}; compare them separately")
+    names = [str(d.relative_to(root)) if d != root else d.name for d in dirs]
+    return snake, names, angle_table([lpcsg.phenotype(g.tree) for g in genotypes], snake)
+
+
 def run(
     snake: SnakeConfig,
     names: list[str],
+    tables: np.ndarray,
     device: str = "cpu",
     timestep: float = 0.0001,
     spread: bool = True,
 ) -> tuple[list[GaitRow], dict[str, float]]:
-    """Simulate ``names`` of REFERENCE_GAITS in both engines. Returns rows and wall seconds."""
+    """Simulate the gaits ``names`` (angle tables [gaits, steps, joints, 2]) in both engines.
+    Returns rows and wall seconds."""
     from snakewarp.physics import simulate
 
-    tables = np.stack([REFERENCE_GAITS[n](snake) for n in names])
     t0 = time.perf_counter()
     rollout = simulate(tables, snake, device=device)
     t1 = time.perf_counter()
@@ -308,18 +336,24 @@ def main(argv: list[str] | None = None) -> int:
         help="MuJoCo timestep in s (must divide dt_control_s); default 0.1 ms",
     )
     p.add_argument("--gaits", default="", help="comma-separated subset of REFERENCE_GAITS")
+    p.add_argument("--runs", type=Path, default=None,
+                   help="compare the best-of-run gaits of the run directories under this one")
     p.add_argument(
         "--no-spread", action="store_true", help="skip the second MuJoCo run at half the timestep"
     )
     p.add_argument("--no-poses", action="store_true", help="skip the held-pose check")
     p.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     args = p.parse_args(argv)
-    names = [n for n in args.gaits.split(",") if n] or list(REFERENCE_GAITS)
-    unknown = [n for n in names if n not in REFERENCE_GAITS]
-    if unknown:
-        p.error(f"unknown gait(s) {unknown}; valid: {sorted(REFERENCE_GAITS)}")
-    snake = SnakeConfig()
-    rows, seconds = run(snake, names, args.device, args.timestep, not args.no_spread)
+    if args.runs is not None:
+        snake, names, tables = evolved_gaits(args.runs)
+    else:
+        names = [n for n in args.gaits.split(",") if n] or list(REFERENCE_GAITS)
+        unknown = [n for n in names if n not in REFERENCE_GAITS]
+        if unknown:
+            p.error(f"unknown gait(s) {unknown}; valid: {sorted(REFERENCE_GAITS)}")
+        snake = SnakeConfig()
+        tables = np.stack([REFERENCE_GAITS[n](snake) for n in names])
+    rows, seconds = run(snake, names, tables, args.device, args.timestep, not args.no_spread)
     print(
         f"snakewarp (device {args.device}, {snake.substeps} substeps/control step) vs MuJoCo "
         f"(timestep {args.timestep * 1e3:g} ms); {snake.n_steps} steps x "
@@ -327,6 +361,10 @@ def main(argv: list[str] | None = None) -> int:
         "mj drift = MuJoCo at half its timestep (speed factor, heading change)"
     )
     print(format_table(rows))
+    if args.runs is not None:
+        ratios = sorted(r.speed_ratio for r in rows)
+        print(f"speed ratio snakewarp / MuJoCo over {len(rows)} evolved gaits: median "
+              f"{ratios[len(ratios) // 2]:.2f}, range {ratios[0]:.2f}-{ratios[-1]:.2f}")
     if not args.no_poses:
         print()
         print(pose_check(snake, args.device, 0.5 * args.timestep))
