@@ -20,12 +20,12 @@ step() {  # step NAME COMMAND...: run, log, time
 }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader >"$OUT/gpu.txt"
 cat "$OUT/gpu.txt"
-speed() {
+speed() {  # block_dim first: it compiles every launch shape the later steps use, in parallel
+  step block_dim python3 bench/block_dim.py --pops 200 4000 20000 --steps 30
   step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
 from snakewarp.gaits import sidewinding; from snakewarp.snake import SnakeConfig; s=SnakeConfig(); \
 a=np.stack([sidewinding(s)]*4); c=simulate(a, s, device='cuda:0').com; g=simulate(a, s).com; \
 print('cuda', c[:, -1], 'cpu', g[:, -1])"
-  step block_dim python3 bench/block_dim.py --pops 200 4000 20000 --steps 30
   step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 4000 20000 \
     --mujoco-max-pop 0
   step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4 --out /tmp/evolve_run
