@@ -119,3 +119,25 @@ def test_comparison_helpers() -> None:
         [Motion(0.09, 0, 0.81), Motion(0.1, 0, 0.9)],
     )
     assert all(r.passed for r in close)
+
+
+def test_evolved_gaits_cross_check_reads_every_run_under_a_directory(tmp_path) -> None:
+    """``vs_mujoco.py --runs``: every best-of-run under an experiment, with its own robot."""
+    from bench.vs_mujoco import evolved_gaits, run
+    from snakewarp.config import EvolveConfig, merge
+    from snakewarp.runner import run_until_done, start_run
+
+    grammar = (Path(__file__).resolve().parents[2] / "grammars" / "snake.bnf").read_text()
+    cfg = merge(EvolveConfig(), {"gp.population_size": 6, "gp.max_generations": 1,
+                                 "gp.elitism": 2, "snake.n_steps": 10})
+    runs = [start_run(tmp_path / "exp" / "runs" / f"lms-{k}", merge(cfg, {"seed": k}), grammar)
+            for k in range(2)]
+    run_until_done(runs)
+    snake, names, tables = evolved_gaits(tmp_path / "exp")
+    assert snake == cfg.snake
+    assert names == ["runs/lms-0", "runs/lms-1"]
+    assert tables.shape == (2, 10, snake.n_joints, 2)
+    rows, _ = run(snake, names, tables, timestep=0.001, spread=False)
+    assert [r.gait for r in rows] == names and all(np.isfinite(r.mujoco.speed_m_s) for r in rows)
+    with pytest.raises(SystemExit, match="no run directory"):
+        evolved_gaits(tmp_path / "exp" / "runs" / "lms-0" / "generations")
