@@ -31,11 +31,11 @@ WARP_DEFAULT = 256
 
 
 def candidates(pop: int, sm_count: int) -> list[int]:
-    """Block sizes worth timing for a population: the auto choice, powers of two from a quarter
-    of it up to Warp's default, and the one-block-per-SM shape ceil(pop / sm_count)."""
-    auto = sim.cuda_block_dim(pop, sm_count)
+    """Block sizes worth timing for a population: the auto choice, one block per SM, and the
+    powers of two up to Warp's default that give at most 16 blocks per SM."""
     per_sm = min(-(-pop // sm_count), sim.MAX_BLOCK_DIM)
-    return sorted({2**k for k in range(9) if 4 * 2**k >= auto} | {auto, per_sm})
+    powers = {b for b in (2**k for k in range(9)) if -(-pop // b) <= 16 * sm_count}
+    return sorted(powers | {sim.cuda_block_dim(pop, sm_count), per_sm})
 
 
 def precompile(block_dims: list[int], device: str) -> None:
@@ -85,8 +85,7 @@ def main() -> None:
             for layout in ("snake", "interleaved"):
                 sec = base if (b, layout) == (WARP_DEFAULT, "interleaved") else time_trial(
                     tables, snake, args.device, b, layout)
-                tag = " auto" if b == auto and layout == ("interleaved" if b >= 32 else "snake") \
-                    else ""
+                tag = " auto" if b == auto and layout == "interleaved" else ""
                 print(f"{pop:6d} {b:5d} {layout:>11s} {sec:8.3f} {base / sec:8.2f}x{tag}",
                       flush=True)
     sim._LAYOUT = "auto"

@@ -18,14 +18,15 @@ from snakewarp.snake import SnakeConfig
 __all__ = ["Rollout", "simulate"]
 
 _LOCK = threading.Lock()
-#: scratch layout: "auto" (interleaved for GPU blocks of a warp or more, else per snake), or
-#: forced "snake" / "interleaved" (tests check that both give the same result; benches compare)
+#: scratch layout: "auto" (interleaved on CUDA, per snake on CPU), or forced "snake" /
+#: "interleaved" (tests check that both give the same result; bench/block_dim.py compares)
 _LAYOUT: Literal["auto", "snake", "interleaved"] = "auto"
 _LOADED: set[tuple[str, int | None]] = set()
 #: registers per thread of the kernel on sm_90 (cuobjdump -res-usage: 255), so at most
-#: 65536 / 255 threads per block, and at most 8 warps resident on one SM whatever their width
+#: 65536 / 255 threads per block
 MAX_BLOCK_DIM = 256
-RESIDENT_WARPS_PER_SM = 8
+#: warp schedulers of one SM (Volta to Hopper)
+SCHEDULERS_PER_SM = 4
 
 
 @dataclass(frozen=True)
@@ -69,16 +70,20 @@ def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
 def cuda_block_dim(pop: int, sm_count: int) -> int:
     """Threads per block for ``pop`` snakes on a GPU of ``sm_count`` multiprocessors.
 
-    Each thread simulates one snake serially, so a launch is bound by the latency of one warp's
-    instruction stream, and that stream is longer the more its lanes diverge (contacts, active
-    sets and loop lengths differ between snakes). Register use allows 8 warps per SM however
-    few lanes each has, so the fastest shape fills those 8 warp slots of every SM with as few
-    snakes per warp as the population allows: ceil(pop / (8 * sm_count)) per block, at most
-    ``MAX_BLOCK_DIM``. Warp's default of 256 would put a population of 200 in one warp-
-    divergent block on a single SM of the H100's 132.
+    Each thread simulates one snake serially, so a launch is bound by the latency of the
+    slowest SM's warps, and a warp is slower the more of its lanes diverge (contacts, active
+    sets and loop lengths differ between snakes). Measured on an H200 (bench/block_dim.py,
+    docs/results/h200-2026-12-12): the best shape gives every SM about one warp per scheduler,
+    as narrow as the population allows (200 snakes: 1 per block, 6.1x Warp's default of 256;
+    4,000: 8, 3.1x), and once that would need warps wider than 32 lanes, one block per SM, so
+    that no SM gets an extra block (20,000: 152, 1.3x; 64 or 128 per block leave some SMs with
+    one block more and lose).
     """
-    per_block = -(-pop // (RESIDENT_WARPS_PER_SM * max(sm_count, 1)))
-    return max(1, min(per_block, MAX_BLOCK_DIM))
+    sms = max(sm_count, 1)
+    per_sm = -(-pop // sms)
+    if per_sm <= SCHEDULERS_PER_SM * 32:
+        return -(-pop // (SCHEDULERS_PER_SM * sms))
+    return min(per_sm, MAX_BLOCK_DIM)
 
 
 def _ensure_loaded(device: str, block_dim: int | None) -> None:
@@ -149,12 +154,12 @@ def simulate(
     def z(shape, dtype):
         return wp.zeros(shape, dtype=dtype, device=device)
 
-    # Scratch rows are per snake ([pop, k]). In a GPU block of a warp or more, neighbouring
-    # threads are neighbouring snakes, so the arrays are stored [k, pop] and viewed transposed:
-    # a warp's loads coalesce. A CPU thread, or a GPU block of a few snakes, walks one snake at a
-    # time and wants that snake's row contiguous in cache.
+    # Scratch rows are per snake ([pop, k]). On a GPU neighbouring threads are neighbouring
+    # snakes, so the arrays are stored [k, pop] and viewed transposed: a warp's loads coalesce
+    # (faster from 16 snakes per block on, within 2 % below). A CPU thread walks one snake and
+    # wants that snake's row contiguous.
     if _LAYOUT == "auto":
-        coalesce = block_dim is not None and block_dim >= 32
+        coalesce = not dev.is_cpu
     else:
         coalesce = _LAYOUT == "interleaved"
 

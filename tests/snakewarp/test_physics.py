@@ -279,16 +279,20 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
 
 @pytest.mark.parametrize(
     ("pop", "sms", "expected"),
-    [(1, 132, 1), (200, 132, 1), (2000, 132, 2), (4000, 132, 4), (20000, 132, 19),
-     (10**6, 132, 256), (200, 0, 25)],
+    # the measured best shapes on an H200 (132 SMs): 200 -> 1, 4,000 -> 8, 20,000 -> 152
+    [(1, 132, 1), (200, 132, 1), (2000, 132, 4), (4000, 132, 8), (16896, 132, 32),
+     (16897, 132, 129), (20000, 132, 152), (10**6, 132, 256), (200, 0, 200)],
 )
-def test_cuda_block_dim_fills_every_sm_with_narrow_warps(pop, sms, expected):
-    from snakewarp.physics._simulate import RESIDENT_WARPS_PER_SM, cuda_block_dim
+def test_cuda_block_dim_gives_each_scheduler_one_narrow_warp(pop, sms, expected):
+    from snakewarp.physics._simulate import MAX_BLOCK_DIM, SCHEDULERS_PER_SM, cuda_block_dim
 
     b = cuda_block_dim(pop, sms)
     assert b == expected
-    if sms and b < 256:
-        assert -(-pop // b) <= RESIDENT_WARPS_PER_SM * sms  # all blocks resident at once
+    blocks = -(-pop // b)
+    if b <= 32:
+        assert blocks <= SCHEDULERS_PER_SM * max(sms, 1)  # at most one warp per scheduler
+    elif b < MAX_BLOCK_DIM:
+        assert blocks <= max(sms, 1)  # no SM gets a second block
 
 
 def test_block_dim_is_checked():
