@@ -74,7 +74,7 @@ def cuda_block_dim(pop: int, sm_count: int) -> int:
     slowest SM's warps, and a warp is slower the more of its lanes diverge (contacts, active
     sets and loop lengths differ between snakes). Measured on an H200 (bench/block_dim.py,
     docs/results/h200-2026-12-12): the best shape gives every SM about one warp per scheduler,
-    as narrow as the population allows (200 snakes: 1 per block, 6.1x Warp's default of 256;
+    as narrow as the population allows (200 snakes: 1 per block, 6.0x Warp's default of 256;
     4,000: 8, 3.1x), and once that would need warps wider than 32 lanes, one block per SM, so
     that no SM gets an extra block (20,000: 152, 1.3x; 64 or 128 per block leave some SMs with
     one block more and lose).
