@@ -349,6 +349,38 @@ def record_contact(
 
 
 @wp.func
+def static_contact(
+    xs: wp.array2d(dtype=wp.vec3),
+    vs: wp.array2d(dtype=wp.vec3),
+    ws: wp.array2d(dtype=wp.vec3),
+    b_n: wp.array2d(dtype=wp.vec3),
+    b_f: wp.array2d(dtype=float),
+    b_pen: wp.array2d(dtype=float),
+    b_ci: wp.array2d(dtype=int),
+    c_a: wp.array2d(dtype=int),
+    c_b: wp.array2d(dtype=int),
+    c_n: wp.array2d(dtype=wp.vec3),
+    c_lam: wp.array2d(dtype=float),
+    c_pen: wp.array2d(dtype=float),
+    c_vn: wp.array2d(dtype=float),
+    s: int,
+    i: int,
+    ci: int,
+    n: wp.vec3,
+    pen: float,
+    radius: float,
+    mass: float,
+):
+    """Contact ``ci`` of body i with static geometry (ground or a box; normal n out of it, depth
+    pen in m): recorded, offered to the body's held slot, and the body pushed out along n."""
+    claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i, n, pen, ci)
+    r = n * (-radius)
+    vn = wp.dot(vs[s, i] + wp.cross(ws[s, i], r), n)
+    record_contact(c_a, c_b, c_n, c_lam, c_pen, c_vn, s, ci, i, -1, n, pen * mass, pen, vn)
+    xs[s, i] = xs[s, i] + n * pen
+
+
+@wp.func
 def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
     """Keep rows/columns with m = 1, make the others identity rows. Kept rows get a compliance
     of COMPLIANCE times their diagonal, so that a chain held by many contacts (more rows than
@@ -591,26 +623,9 @@ def simulate_snakes(
                 x = xs[s, i]
                 pen = radius - x[2]
                 if pen > 0.0 and nc < cap:
-                    claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i, ez, pen, nc)
-                    r = ez * (-radius)
-                    record_contact(
-                        c_a,
-                        c_b,
-                        c_n,
-                        c_lam,
-                        c_pen,
-                        c_vn,
-                        s,
-                        nc,
-                        i,
-                        -1,
-                        ez,
-                        pen * mass,
-                        pen,
-                        wp.dot(vs[s, i] + wp.cross(ws[s, i], r), ez),
-                    )
+                    static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam, c_pen,
+                                   c_vn, s, i, nc, ez, pen, radius, mass)
                     nc += 1
-                    xs[s, i] = x + ez * pen
             for k in range(n_boxes):
                 blo = box_lo[k]
                 bhi = box_hi[k]
@@ -623,27 +638,10 @@ def simulate_snakes(
                     bc = box_contact(x, radius, blo, bhi)
                     pen = bc[3]
                     if pen > 0.0 and nc < cap:
-                        n = wp.vec3(bc[0], bc[1], bc[2])
-                        claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i, n, pen, nc)
-                        r = n * (-radius)
-                        record_contact(
-                            c_a,
-                            c_b,
-                            c_n,
-                            c_lam,
-                            c_pen,
-                            c_vn,
-                            s,
-                            nc,
-                            i,
-                            -1,
-                            n,
-                            pen * mass,
-                            pen,
-                            wp.dot(vs[s, i] + wp.cross(ws[s, i], r), n),
-                        )
+                        static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
+                                       c_pen, c_vn, s, i, nc, wp.vec3(bc[0], bc[1], bc[2]), pen,
+                                       radius, mass)
                         nc += 1
-                        xs[s, i] = x + n * pen
             # ---- joints: attachment, twist, motors and limits of the whole chain, solved directly
             for j in range(n_joints * 2):
                 lam_acc[s, j] = 0.0
