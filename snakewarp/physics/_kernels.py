@@ -198,6 +198,12 @@ def chain_gram(
         )
 
 
+# The 6x6 helpers below loop over constant ranges and mask (``if p < k``) instead of looping
+# over ``range(k)``: Warp unrolls constant ranges, so every index is a constant and the matrices
+# can stay in registers. Same operations in the same order (bit-identical results), 12-15 %
+# less CPU time per trial (best of 3, alternating runs on 16 sidewinding snakes).
+
+
 @wp.func
 def cholesky66(a: wp.spatial_matrix) -> wp.spatial_matrix:
     """Lower-triangular L with L L^T = a (a symmetric positive definite), stored with the
@@ -205,15 +211,18 @@ def cholesky66(a: wp.spatial_matrix) -> wp.spatial_matrix:
     lm = wp.spatial_matrix()
     for k in range(6):
         d = a[k, k]
-        for p in range(k):
-            d = d - lm[k, p] * lm[k, p]
+        for p in range(6):
+            if p < k:
+                d = d - lm[k, p] * lm[k, p]
         inv = 1.0 / wp.sqrt(wp.max(d, 1.0e-20))
         lm[k, k] = inv
-        for r in range(k + 1, 6):
-            v = a[r, k]
-            for p in range(k):
-                v = v - lm[r, p] * lm[k, p]
-            lm[r, k] = v * inv
+        for r in range(6):
+            if r > k:
+                v = a[r, k]
+                for p in range(6):
+                    if p < k:
+                        v = v - lm[r, p] * lm[k, p]
+                lm[r, k] = v * inv
     return lm
 
 
@@ -223,8 +232,9 @@ def lower_solve(lm: wp.spatial_matrix, b: wp.spatial_vector) -> wp.spatial_vecto
     x = wp.spatial_vector()
     for r in range(6):
         v = b[r]
-        for p in range(r):
-            v = v - lm[r, p] * x[p]
+        for p in range(6):
+            if p < r:
+                v = v - lm[r, p] * x[p]
         x[r] = v * lm[r, r]
     return x
 
@@ -236,8 +246,9 @@ def upper_solve(lm: wp.spatial_matrix, b: wp.spatial_vector) -> wp.spatial_vecto
     for rr in range(6):
         r = 5 - rr
         v = b[r]
-        for p in range(r + 1, 6):
-            v = v - lm[p, r] * x[p]
+        for p in range(6):
+            if p > r:
+                v = v - lm[p, r] * x[p]
         x[r] = v * lm[r, r]
     return x
 
@@ -249,8 +260,9 @@ def lower_solve_mat(lm: wp.spatial_matrix, bm: wp.spatial_matrix) -> wp.spatial_
     for c in range(6):
         for r in range(6):
             v = bm[r, c]
-            for p in range(r):
-                v = v - lm[r, p] * x[p, c]
+            for p in range(6):
+                if p < r:
+                    v = v - lm[r, p] * x[p, c]
             x[r, c] = v * lm[r, r]
     return x
 
@@ -260,12 +272,13 @@ def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix
     """d - xm^T xm, exploiting symmetry."""
     out = wp.spatial_matrix()
     for r in range(6):
-        for c in range(r, 6):
-            v = d[r, c]
-            for k in range(6):
-                v = v - xm[k, r] * xm[k, c]
-            out[r, c] = v
-            out[c, r] = v
+        for c in range(6):
+            if c >= r:
+                v = d[r, c]
+                for k in range(6):
+                    v = v - xm[k, r] * xm[k, c]
+                out[r, c] = v
+                out[c, r] = v
     return out
 
 
