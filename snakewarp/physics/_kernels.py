@@ -255,15 +255,14 @@ def upper_solve(lm: wp.spatial_matrix, b: wp.spatial_vector) -> wp.spatial_vecto
 
 @wp.func
 def lower_solve_mat(lm: wp.spatial_matrix, bm: wp.spatial_matrix) -> wp.spatial_matrix:
-    """L^-1 B, column by column."""
+    """L^-1 B, column by column (``lower_solve`` of each column)."""
     x = wp.spatial_matrix()
     for c in range(6):
+        col = lower_solve(
+            lm, wp.spatial_vector(bm[0, c], bm[1, c], bm[2, c], bm[3, c], bm[4, c], bm[5, c])
+        )
         for r in range(6):
-            v = bm[r, c]
-            for p in range(6):
-                if p < r:
-                    v = v - lm[r, p] * x[p, c]
-            x[r, c] = v * lm[r, r]
+            x[r, c] = col[r]
     return x
 
 
@@ -284,24 +283,27 @@ def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix
 
 @wp.func
 def held_inverse_mass(
+    b_n: wp.array2d(dtype=wp.vec3),
+    b_f: wp.array2d(dtype=float),
     b_ll: wp.array2d(dtype=wp.mat33),
     b_la: wp.array2d(dtype=wp.mat33),
     b_aa: wp.array2d(dtype=wp.mat33),
     s: int,
     i: int,
-    n: wp.vec3,
-    held: float,
-    stick: float,
     radius: float,
     inv_m: float,
     inv_i: float,
     w_tan: float,
 ):
     """Inverse mass of body i in the joint solve, W = [[ll, la], [la^T, aa]] (linear, angular):
-    W - W A^T (A W A^T)^-1 A W with A the blocked rows. A held contact (normal n, pointing at the
-    body) blocks the centre along n; a sticking one also blocks both tangential directions of the
-    contact point r = -radius n, rows [t, r x t] (the sphere may still roll about that point and
-    spin about n). The three rows are W-orthogonal, so the blocks have the closed form below."""
+    W - W A^T (A W A^T)^-1 A W with A the blocked rows, from the body's held slot (normal
+    b_n[2i], flags b_f[2i] held and b_f[2i+1] sticking). A held contact (normal n, pointing at
+    the body) blocks the centre along n; a sticking one also blocks both tangential directions of
+    the contact point r = -radius n, rows [t, r x t] (the sphere may still roll about that point
+    and spin about n). The three rows are W-orthogonal, so the blocks have the closed form below."""
+    n = b_n[s, 2 * i]
+    held = b_f[s, 2 * i]
+    stick = b_f[s, 2 * i + 1]
     eye = wp.identity(n=3, dtype=float)
     pt = eye - wp.outer(n, n) * held
     ll = pt * inv_m
@@ -713,20 +715,7 @@ def simulate_snakes(
             for i in range(n_seg):
                 if mu_s > 0.0:
                     b_f[s, 2 * i + 1] = b_f[s, 2 * i]
-                held_inverse_mass(
-                    b_ll,
-                    b_la,
-                    b_aa,
-                    s,
-                    i,
-                    b_n[s, 2 * i],
-                    b_f[s, 2 * i],
-                    b_f[s, 2 * i + 1],
-                    radius,
-                    inv_m,
-                    inv_i,
-                    w_tan,
-                )
+                held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan)
             for j in range(n_joints):
                 chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
             start = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
@@ -831,18 +820,7 @@ def simulate_snakes(
                                 released = 1
                         if released != 0:
                             held_inverse_mass(
-                                b_ll,
-                                b_la,
-                                b_aa,
-                                s,
-                                i,
-                                nrm,
-                                b_f[s, 2 * i],
-                                b_f[s, 2 * i + 1],
-                                radius,
-                                inv_m,
-                                inv_i,
-                                w_tan,
+                                b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
                             )
                             if i > 0:
                                 chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, i - 1)
