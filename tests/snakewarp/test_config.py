@@ -20,38 +20,22 @@ def test_yaml_subset(tmp_path):
     assert (c.seed, c.gp.population_size, c.snake.n_steps) == (3, 50, 20)
 
 
-def test_unknown_field_is_named(tmp_path):
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("gp:\n  populaton_size: 50\n", r"c.yaml: gp.populaton_size"),
+        ("snake:\n  radius_m: -1\n", r"snake.radius_m"),
+        ("seed: 1\ngp: [unclosed\n", r"c.yaml:\d+:\d+: not valid YAML"),
+        ("seed: !!python/object/apply:os.system ['echo pwned']\n", "not valid YAML"),
+        ("- 1\n- 2\n", "expected a mapping"),
+    ],
+    ids=["unknown-field-named", "invalid-value-named", "bad-yaml-names-line",
+         "loaded-safely", "top-level-must-be-mapping"],
+)
+def test_bad_config_is_refused_with_its_place_named(tmp_path, text, message):
     p = tmp_path / "c.yaml"
-    p.write_text("gp:\n  populaton_size: 50\n")
-    with pytest.raises(ConfigError, match=r"c.yaml: gp.populaton_size"):
-        load_config(p)
-
-
-def test_invalid_value_is_named(tmp_path):
-    p = tmp_path / "c.yaml"
-    p.write_text("snake:\n  radius_m: -1\n")
-    with pytest.raises(ConfigError, match=r"snake.radius_m"):
-        load_config(p)
-
-
-def test_bad_yaml_names_line(tmp_path):
-    p = tmp_path / "c.yaml"
-    p.write_text("seed: 1\ngp: [unclosed\n")
-    with pytest.raises(ConfigError, match=r"c.yaml:\d+:\d+: not valid YAML"):
-        load_config(p)
-
-
-def test_yaml_is_loaded_safely(tmp_path):
-    p = tmp_path / "c.yaml"
-    p.write_text("seed: !!python/object/apply:os.system ['echo pwned']\n")
-    with pytest.raises(ConfigError, match="not valid YAML"):
-        load_config(p)
-
-
-def test_top_level_must_be_mapping(tmp_path):
-    p = tmp_path / "c.yaml"
-    p.write_text("- 1\n- 2\n")
-    with pytest.raises(ConfigError, match="expected a mapping"):
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=message):
         load_config(p)
 
 
