@@ -294,24 +294,9 @@ def fuzz(table: Table, n: int, work: Path) -> None:
 # -- kills ---------------------------------------------------------------------------------------
 
 def _chain(kind: str, n_kills: int, generations: int, work: Path, rng, code: Path) -> dict:
-    work.mkdir(parents=True, exist_ok=True)
     g = hk.snake_grammar()
-    bnf = code / "grammars" / "snake.bnf"
-    config = hk.write_config(work, hk.tiny_config(max_generations=generations,
-                                                  target_fitness=1e9), f"{kind}.json")
-    ref, out = work / f"{kind}-ref", work / f"{kind}-killed"
-    if kind == "evolve":
-        ref_cmd, _ = hk.evolve_cmds(ref, config, bnf)
-        first, again = hk.evolve_cmds(out, config, bnf)
-        fresh = hk.not_a_run_yet
-    else:
-        ref_cmd = hk.experiment_cmd(ref, config, grammar=bnf)
-        first = again = hk.experiment_cmd(out, config, grammar=bnf)
-        fresh = lambda out: False
-    startup_s, total_s = hk.timed_reference(ref_cmd, ref, code)
-    log = hk.kill_and_resume(first, again, out, n_kills, rng,
-                             hk.kill_delays(startup_s, total_s, n_kills), g, fresh_if=fresh,
-                             cwd=code)
+    chain = hk.kill_chain(kind, n_kills, generations, work, rng, code)
+    log, ref, out = chain.log, chain.ref, chain.out
     identical, problems = True, []
     for run in hk.run_dirs(out):
         ref_run = ref if kind == "evolve" else ref / "runs" / run.name
@@ -324,7 +309,7 @@ def _chain(kind: str, n_kills: int, generations: int, work: Path, rng, code: Pat
     left = hk.temp_files(out)
     return {"log": log, "identical": identical, "problems": problems, "left": left,
             "stray": left - log.temp_files_seen, "runs": len(hk.run_dirs(out)),
-            "generations": generations, "startup_s": startup_s, "total_s": total_s}
+            "generations": generations, "startup_s": chain.startup_s, "total_s": chain.total_s}
 
 
 def kills(table: Table, n: int, work: Path, seed: int) -> None:

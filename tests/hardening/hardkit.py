@@ -660,6 +660,44 @@ def not_a_run_yet(out: Path) -> bool:
     return not (out / "config.json").exists()
 
 
+@dataclass(frozen=True)
+class KillChain:
+    """A reference run and its killed-and-resumed twin (see :func:`kill_chain`)."""
+
+    log: KillLog
+    ref: Path
+    out: Path
+    startup_s: float
+    total_s: float
+
+
+def kill_chain(kind: str, n_kills: int, generations: int, work: Path, rng: np.random.Generator,
+               code: Path) -> KillChain:
+    """Run ``kind`` ("evolve", or "experiment": fig5-any with one run per variant) on a tiny
+    config of ``generations`` that never reaches its target, once uninterrupted in
+    ``work/<kind>-ref``, then in ``work/<kind>-killed`` SIGKILLed ``n_kills`` times at moments
+    drawn from ``rng`` and resumed each time. Every launch runs the snapshot ``code``
+    (:func:`snapshot_sources`)."""
+    work.mkdir(parents=True, exist_ok=True)
+    bnf = code / "grammars" / "snake.bnf"
+    config = write_config(work, tiny_config(max_generations=generations, target_fitness=1e9),
+                          f"{kind}.json")
+    ref, out = work / f"{kind}-ref", work / f"{kind}-killed"
+    if kind == "evolve":
+        ref_cmd, _ = evolve_cmds(ref, config, bnf)
+        first, again = evolve_cmds(out, config, bnf)
+        fresh = not_a_run_yet
+    else:
+        ref_cmd = experiment_cmd(ref, config, grammar=bnf)
+        first = again = experiment_cmd(out, config, grammar=bnf)
+        fresh = lambda out: False
+    startup_s, total_s = timed_reference(ref_cmd, ref, code)
+    log = kill_and_resume(first, again, out, n_kills, rng,
+                          kill_delays(startup_s, total_s, n_kills), snake_grammar(),
+                          fresh_if=fresh, cwd=code)
+    return KillChain(log, ref, out, startup_s, total_s)
+
+
 # -- write failures ----------------------------------------------------------------------------
 
 ERRNOS = {"ENOSPC": errno.ENOSPC, "EACCES": errno.EACCES}

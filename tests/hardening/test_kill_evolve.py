@@ -8,19 +8,14 @@ import os
 import time
 
 import numpy as np
-import pytest
 from hardkit import (
     check_finished_run,
     check_run_files,
     comparable,
-    evolve_cmds,
-    kill_and_resume,
-    kill_delays,
-    not_a_run_yet,
+    kill_chain,
     snake_grammar,
     snapshot_sources,
     temp_files,
-    timed_reference,
     tiny_config,
     write_config,
 )
@@ -36,16 +31,8 @@ def test_ten_random_kills_of_evolve(tmp_path):
     seed = int(os.environ.get("HARDENING_KILL_SEED", time.time_ns() % 2**32))
     grammar = snake_grammar()
     code = snapshot_sources(tmp_path / "code")  # the same code for every launch
-    config = write_config(tmp_path, tiny_config(max_generations=GENERATIONS,
-                                                target_fitness=1e9))
-    ref = tmp_path / "ref"
-    bnf = code / "grammars" / "snake.bnf"
-    startup_s, total_s = timed_reference(evolve_cmds(ref, config, bnf)[0], ref, code)
-    out = tmp_path / "killed"
-    first, again = evolve_cmds(out, config, bnf)
-    log = kill_and_resume(first, again, out, KILLS, np.random.default_rng(seed),
-                          kill_delays(startup_s, total_s, KILLS), grammar, fresh_if=not_a_run_yet,
-                          cwd=code)
+    chain = kill_chain("evolve", KILLS, GENERATIONS, tmp_path, np.random.default_rng(seed), code)
+    log, ref, out = chain.log, chain.ref, chain.out
     where = f"(HARDENING_KILL_SEED={seed}, kill delays {np.round(log.delays_s, 2)})"
     assert log.kills == KILLS, f"the run finished after {log.kills} kills {where}"
     assert comparable(out) == comparable(ref), where
