@@ -23,9 +23,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.throughput import gait_tables  # noqa: E402
-from snakewarp.physics import _simulate as sim  # noqa: E402
-from snakewarp.snake import SnakeConfig  # noqa: E402
+from bench.throughput import gait_tables, time_snakewarp
+from snakewarp.physics import _simulate as sim
+from snakewarp.snake import SnakeConfig
 
 WARP_DEFAULT = 256
 
@@ -52,10 +52,7 @@ def precompile(block_dims: list[int], device: str) -> None:
 
 def time_trial(tables, snake: SnakeConfig, device: str, block_dim: int, layout: str) -> float:
     sim._LAYOUT = layout
-    sim.simulate(tables[:1, :2], snake, device=device, block_dim=block_dim)  # load the variant
-    t0 = time.perf_counter()
-    sim.simulate(tables, snake, device=device, block_dim=block_dim)
-    return time.perf_counter() - t0
+    return time_snakewarp(tables, snake, device, block_dim=block_dim)[0]
 
 
 def main() -> None:

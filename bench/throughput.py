@@ -38,11 +38,13 @@ def gait_tables(snake: SnakeConfig, pop: int, rng: np.random.Generator) -> np.nd
     return np.clip(tab, -snake.joint_limit_rad, snake.joint_limit_rad).astype(np.float32)
 
 
-def time_snakewarp(tables: np.ndarray, snake: SnakeConfig, device: str) -> tuple[float, float]:
-    """(wall seconds, process CPU seconds) of one simulate call, after a warm-up compile."""
-    simulate(tables[:1, :2], snake, device=device)
+def time_snakewarp(tables: np.ndarray, snake: SnakeConfig, device: str,
+                   **options) -> tuple[float, float]:
+    """(wall seconds, process CPU seconds) of one simulate call, after a warm-up compile;
+    ``options`` go to ``simulate`` (e.g. ``block_dim``)."""
+    simulate(tables[:1, :2], snake, device=device, **options)
     c0, t0 = time.process_time(), time.perf_counter()
-    simulate(tables, snake, device=device)
+    simulate(tables, snake, device=device, **options)
     return time.perf_counter() - t0, time.process_time() - c0
 
 
