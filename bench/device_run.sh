@@ -18,6 +18,7 @@ step() {  # step NAME COMMAND...: run, log, time
   "$@" >>"$OUT/log.txt" 2>&1
   echo "== $name: rc=$? in $((SECONDS - t0)) s" >>"$OUT/log.txt"
 }
+git rev-parse HEAD >"$OUT/commit.txt" 2>/dev/null || true
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader >"$OUT/gpu.txt"
 cat "$OUT/gpu.txt"
 speed() {  # block_dim first: it compiles every launch shape the later steps use, in parallel
@@ -31,14 +32,14 @@ print('cuda', c[:, -1], 'cpu', g[:, -1])"
   step evolve python3 bench/evolve.py --device cuda:0 --baseline-trials 4 --out /tmp/evolve_run
   cp /tmp/evolve_run/stats.jsonl "$OUT/evolve_stats.jsonl"
 }
-scale() {
+scale() {  # most important first: a call may be taken back before its end
   step experiment python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/fig5-any
   tar -C /tmp -cJf "$OUT/experiment.tar.xz" --exclude=checkpoint.json fig5-any
-  step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
-import hardkit; [print(r) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
-  step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
-  step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
+  step throughput_mjw python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
     --mujoco-max-pop 2000
+  step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+  step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
+import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
 }
 case "${1:-all}" in
   all) speed; scale ;;
