@@ -82,7 +82,8 @@ def evolve(
     target: Optional[float] = typer.Option(None, help="stop when best fitness exceeds (100)"),
     steps: Optional[int] = typer.Option(None, help="control steps per trial (180)"),
     seed: Optional[int] = typer.Option(None, help="random seed (0)"),
-    device: Optional[str] = typer.Option(None, help="cpu (default, all cores) or cuda:N"),
+    device: Optional[str] = typer.Option(
+        None, help="cpu (default, all cores), cuda:N, or cuda:N+cpu (GPU and host cores)"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvolveConfig fields"),
     out: Optional[Path] = typer.Option(None, help="run directory (default runs/evolve-...)"),
     replay: bool = typer.Option(True, help="write replay images of the best gait at the end"),
@@ -204,7 +205,7 @@ def experiment(
     target: Optional[float] = typer.Option(None, help="success threshold (100)"),
     steps: Optional[int] = typer.Option(None, help="control steps per trial (180)"),
     seed: Optional[int] = typer.Option(None, help="seed of run 0; run k uses seed + k"),
-    device: Optional[str] = typer.Option(None, help="cpu (default) or cuda:N"),
+    device: Optional[str] = typer.Option(None, help="cpu (default), cuda:N or cuda:N+cpu"),
     devices: Optional[str] = typer.Option(
         None, help="local backend: deal runs over these devices, one worker each "
                    "(cuda:0,cuda:1,...; cpu may repeat)"),

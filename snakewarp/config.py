@@ -33,7 +33,8 @@ class EvolveConfig(BaseModel):
     fitness: Literal["any", "forward", "tunnel"] = "any"
     damage: int = Field(0, ge=0, description="number of dead joints, evenly spread")
     seed: int = Field(0, ge=0, description="seed of the run's numpy Generator")
-    device: str = Field("cpu", description="Warp device: cpu or cuda:N")
+    device: str = Field("cpu", description="Warp device: cpu, cuda:N, or cuda:N+cpu (the GPU "
+                        "and the host's cores together, see snakewarp.physics.simulate)")
 
     @field_validator("scene")
     @classmethod
@@ -45,8 +46,10 @@ class EvolveConfig(BaseModel):
     @field_validator("device")
     @classmethod
     def _known_device(cls, v: str) -> str:
-        if v != "cpu" and not (v.startswith("cuda:") and v[5:].isascii() and v[5:].isdigit()):
-            raise ValueError(f"device must be 'cpu' or 'cuda:N', got {v!r}")
+        gpu = v.removesuffix("+cpu")
+        if v != "cpu" and not (gpu.startswith("cuda:") and gpu[5:].isascii()
+                               and gpu[5:].isdigit()):
+            raise ValueError(f"device must be 'cpu', 'cuda:N' or 'cuda:N+cpu', got {v!r}")
         return v
 
     @model_validator(mode="after")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import os
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Literal
 
 import numpy as np
@@ -86,6 +86,32 @@ def cuda_block_dim(pop: int, sm_count: int) -> int:
     return min(per_sm, MAX_BLOCK_DIM)
 
 
+#: Hybrid launches ("cuda:N+cpu"): a GPU thread runs one snake about 15x slower than a host
+#: core (H200: 1.13 s per 9 s trial at 200 snakes, whatever the shape, against 75 ms on a core),
+#: so while the GPU runs its shortest launch a host core finishes this many snakes ...
+HOST_SNAKES_PER_CORE = 14
+#: ... and a saturated GPU simulates as many snakes at once as this many host cores per SM
+#: (H200: 20,000 snakes in 8.4 s = 2,400 per second, against 13 per second on a core; 132 SMs)
+GPU_CORES_PER_SM = 1.36
+
+
+def host_share(pop: int, host_cores: int, sm_count: int) -> int:
+    """How many of ``pop`` snakes a hybrid launch runs on ``host_cores`` CPU threads (the last
+    ones; the GPU takes the rest). A pure function of its arguments, so a hybrid run repeats
+    bit for bit on the same machine.
+
+    A GPU launch costs at least one thread's latency (about ``HOST_SNAKES_PER_CORE`` host
+    snake-trials), so a population the host finishes in that time stays on the host. Above
+    it, the host takes at least that many per core, or its share of the throughput, whichever
+    is more.
+    """
+    cores = max(host_cores, 1)
+    if -(-pop // cores) <= HOST_SNAKES_PER_CORE:
+        return pop
+    gpu_cores = GPU_CORES_PER_SM * max(sm_count, 1)
+    return min(pop, max(cores * HOST_SNAKES_PER_CORE, round(pop * cores / (cores + gpu_cores))))
+
+
 def _ensure_loaded(device: str, block_dim: int | None) -> None:
     with _LOCK:
         if (device, block_dim) not in _LOADED:
@@ -111,7 +137,11 @@ def simulate(
         +-snake.joint_limit_rad and held for each control step of snake.dt_control_s.
     dead_joints: joint indices (0 = next to the head) whose actuators are dead: limp, limits kept.
     drop_height_m: the straight initial pose is lifted by this much above resting on the ground.
-    threads: CPU only, how many host threads share the population (default os.cpu_count()).
+    device: "cpu", "cuda:N", or "cuda:N+cpu": the GPU and the host's cores together, the host
+        taking the last ``host_share`` snakes (small populations run on the host alone, where
+        a snake is faster than on one GPU thread).
+    threads: host threads that share the host's snakes (default os.cpu_count(); one fewer in a
+        hybrid launch, whose GPU is driven from a thread of its own).
     block_dim: CUDA only, snakes per thread block (default ``cuda_block_dim``: spread over all
         SMs). Each value is compiled once per process and cached on disk.
     Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
@@ -123,8 +153,8 @@ def simulate(
         raise ValueError(
             f"simulate: angles must have shape [pop, steps, {snake.n_joints}, 2], got {a.shape}"
         )
-    pop, steps = int(a.shape[0]), int(a.shape[1])
-    if pop < 1 or steps < 1:
+    pop = int(a.shape[0])
+    if pop < 1 or a.shape[1] < 1:
         raise ValueError(f"simulate: need pop >= 1 and steps >= 1, got shape {a.shape}")
     if record not in ("com", "segments"):
         raise ValueError(f"simulate: record must be 'com' or 'segments', got {record!r}")
@@ -137,11 +167,62 @@ def simulate(
     n_boxes = boxes.shape[0]
     # Warp arrays must not be empty-shaped in a launch; a dummy box is never looked at (n_boxes=0)
     box_pad = boxes if n_boxes else np.zeros((1, 2, 3), np.float32)
-
-    dev = wp.get_device(device)
-    device = str(dev)
     if block_dim is not None and not 1 <= int(block_dim) <= MAX_BLOCK_DIM:
         raise ValueError(f"simulate: block_dim must be in 1..{MAX_BLOCK_DIM}, got {block_dim}")
+    a = np.ascontiguousarray(a, dtype=np.float32)
+
+    def run(part: np.ndarray, on: str, n_threads: int | None) -> Rollout:
+        return _launch(part, snake, dead, box_pad, n_boxes, on, record == "segments",
+                       float(drop_height_m), n_threads, block_dim)
+
+    parts = device.split("+")
+    if len(parts) == 1:
+        return run(a, device, threads)
+    gpus = [d for d in parts if d != "cpu"]
+    if len(parts) != 2 or len(gpus) != 1 or wp.get_device(gpus[0]).is_cpu:
+        raise ValueError(f"simulate: a hybrid device is 'cuda:N+cpu', got {device!r}")
+    cores = threads or max((os.cpu_count() or 2) - 1, 1)
+    n_host = host_share(pop, cores, wp.get_device(gpus[0]).sm_count)
+    return _split_launch(run, a, gpus[0], cores, n_host)
+
+
+def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Rollout:
+    """``run(part, device, threads)`` of the first ``pop - n_host`` snakes on ``gpu`` and of the
+    last ``n_host`` on ``cores`` host threads at the same time, joined in population order."""
+    pop = len(a)
+    if n_host == pop:
+        return run(a, "cpu", cores)
+    if n_host == 0:
+        return run(a, gpu, None)
+    # the GPU's launch, wait and copy release the GIL, so its thread runs beside the host's
+    gpu_out: list = []
+
+    def run_gpu() -> None:
+        try:
+            gpu_out.append(run(a[: pop - n_host], gpu, None))
+        except BaseException as e:  # noqa: BLE001 (re-raised in the caller's thread below)
+            gpu_out.append(e)
+
+    gpu_thread = threading.Thread(target=run_gpu)
+    gpu_thread.start()
+    try:
+        host = run(a[pop - n_host:], "cpu", cores)
+    finally:
+        gpu_thread.join()
+    if isinstance(gpu_out[0], BaseException):
+        raise gpu_out[0]
+    return Rollout(*(None if getattr(host, f.name) is None
+                     else np.concatenate([getattr(gpu_out[0], f.name), getattr(host, f.name)])
+                     for f in fields(Rollout)))
+
+
+def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
+            n_boxes: int, device: str, rec: bool, drop_height_m: float, threads: int | None,
+            block_dim: int | None) -> Rollout:
+    """One launch of the whole of ``a`` on one Warp device (CPU: split over host threads)."""
+    pop, steps = int(a.shape[0]), int(a.shape[1])
+    dev = wp.get_device(device)
+    device = str(dev)
     if dev.is_cpu:
         block_dim = None  # a CPU launch runs its threads one after another: nothing to choose
     elif block_dim is None:
@@ -149,7 +230,6 @@ def simulate(
     _ensure_loaded(device, block_dim)
     n = snake.n_segments
     cap = n * CONTACTS_PER_SEGMENT
-    rec = record == "segments"
 
     def z(shape, dtype):
         return wp.zeros(shape, dtype=dtype, device=device)
@@ -180,7 +260,6 @@ def simulate(
     per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
         (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 12)
     _check_fits(pop, per_snake, device)
-    a = np.ascontiguousarray(a, dtype=np.float32)
     d_angles = wp.array(a, dtype=float, device=device)
     d_dead = wp.array(dead, dtype=int, device=device)
     d_lo = wp.array(np.ascontiguousarray(box_pad[:, 0]), dtype=wp.vec3, device=device)

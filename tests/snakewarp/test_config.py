@@ -44,3 +44,14 @@ def test_merge_overrides_and_validates():
     assert c.gp.population_size == 10 and c.seed == 0
     with pytest.raises(ConfigError, match="fitness"):
         merge(c, {"fitness": "sideways"})
+
+
+@pytest.mark.parametrize("device", ["cpu", "cuda:0", "cuda:12", "cuda:0+cpu"])
+def test_devices_accepted(device):
+    assert EvolveConfig(device=device).device == device
+
+
+@pytest.mark.parametrize("device", ["gpu", "cuda:", "cuda:x", "cpu+cuda:0", "cuda:0+gpu"])
+def test_unknown_device_is_refused_with_the_forms_named(device):
+    with pytest.raises(ValueError, match="cuda:N\\+cpu"):
+        EvolveConfig(device=device)

@@ -300,6 +300,44 @@ def test_block_dim_is_checked():
         simulate(np.zeros((1, 2, 14, 2), np.float32), block_dim=0)
 
 
+@pytest.mark.parametrize(
+    ("pop", "cores", "expected"),
+    # the host alone while it finishes within the GPU's floor (14 a core), then at least 14 a
+    # core or its share of the throughput (132 SMs of 1.36 host cores each)
+    [(1, 15, 1), (210, 15, 210), (211, 15, 210), (4000, 15, 308), (20000, 15, 1542),
+     (100, 1, 14), (5, 0, 5)],
+)
+def test_host_share_of_a_hybrid_launch(pop, cores, expected):
+    from snakewarp.physics._simulate import host_share
+
+    n = host_share(pop, cores, 132)
+    assert n == expected and 0 <= n <= pop
+
+
+def test_hybrid_launch_joins_both_parts_in_population_order():
+    """The GPU part runs in a thread beside the host's; the joined rollout equals one launch
+    (here both parts run on the CPU, whose result does not depend on the split)."""
+    from snakewarp.physics import _simulate as sim
+
+    snake = SnakeConfig(n_steps=6)
+    rng = np.random.default_rng(3)
+    a = rng.uniform(-0.8, 0.8, (5, 6, 14, 2)).astype(np.float32)
+    whole = simulate(a, snake, record="segments")
+
+    def run(part, device, threads):
+        return simulate(part, snake, device=device, record="segments", threads=threads)
+
+    for n_host in (0, 2, 5):
+        split = sim._split_launch(run, a, "cpu", 2, n_host)
+        for f in ("com", "segments", "energy_j", "max_penetration_m", "max_speed_m_s"):
+            np.testing.assert_array_equal(getattr(split, f), getattr(whole, f), err_msg=f)
+
+
+def test_hybrid_device_is_checked():
+    with pytest.raises(ValueError, match="cuda:N\\+cpu"):
+        simulate(np.zeros((1, 2, 14, 2), np.float32), device="cpu+cpu")
+
+
 # Phenotypes that genetic programming found to exploit an earlier solver (it let self contacts
 # anchor the chain in space and put static-friction contacts back after the joint solve): they
 # flew or slid across the floor with 20-715000 J. [0] bang-bang at the limits, [1] a constant
