@@ -50,6 +50,21 @@ def precompile(block_dims: list[int], device: str) -> None:
         p.wait()
 
 
+def warm_up(device: str, max_pop: int) -> float:
+    """Compile, in parallel, every launch shape ``simulate`` may pick for up to ``max_pop``
+    snakes on each CUDA part of ``device`` ("cuda:N" or "cuda:N+cpu"); seconds taken. Benches
+    call it so that no compile lands inside a timing."""
+    import warp as wp
+
+    t0 = time.perf_counter()
+    for part in device.split("+"):
+        dev = wp.get_device(part)
+        if not dev.is_cpu:
+            shapes = {sim.cuda_block_dim(n, dev.sm_count) for n in range(1, max_pop + 1)}
+            precompile(sorted(shapes), part)
+    return time.perf_counter() - t0
+
+
 def time_trial(tables, snake: SnakeConfig, device: str, block_dim: int, layout: str) -> float:
     sim._LAYOUT = layout
     return time_snakewarp(tables, snake, device, block_dim=block_dim)[0]

@@ -23,6 +23,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 import numpy as np  # noqa: E402
 
 import lpcsg  # noqa: E402
+from bench.block_dim import warm_up  # noqa: E402
 from snakewarp.config import EvolveConfig, merge  # noqa: E402
 from snakewarp.controller import angle_table  # noqa: E402
 from snakewarp.runner import run_until_done, start_run  # noqa: E402
@@ -70,7 +71,9 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         run = start_run(Path(args.out) if args.out else Path(tmp) / "run", cfg, grammar_text)
         ev = TimedEvaluator(SnakeEvaluator.from_config(cfg))
-        ev.inner(["time ; time"])  # compile / load kernels outside the timing
+        warm_up(args.device, args.population)  # compile kernels outside the timing
+        for part in args.device.split("+"):
+            SnakeEvaluator.from_config(merge(cfg, {"device": part}))(["time ; time"])
         t0 = time.perf_counter()
         run_until_done([run], evaluators={evaluator_key(cfg): ev})
         total = time.perf_counter() - t0

@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import lpcsg  # noqa: E402
+from bench.block_dim import warm_up  # noqa: E402
 from lpcsg import stats  # noqa: E402
 from snakewarp.config import EvolveConfig, merge  # noqa: E402
 from snakewarp.evaluate import SnakeEvaluator  # noqa: E402
@@ -54,7 +55,10 @@ def main(argv=None) -> int:
             engine = lpcsg.GPEngine(grammar, s.cfg.gp)
             pops.append([lpcsg.phenotype(t) for t in engine.ask(engine.init(s.cfg.seed))])
         ev0 = evs[devices[0]]
-        ev0(pops[0][:2])  # load kernels
+        for d in devices:  # compile and load kernels outside the timing
+            warm_up(d, len(specs) * args.population)
+            for part in d.split("+"):
+                SnakeEvaluator.from_config(merge(cfg, {"device": part}))(pops[0][:2])
         t0 = time.perf_counter()
         for p in pops:
             ev0(p)

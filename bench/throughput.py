@@ -41,8 +41,9 @@ def gait_tables(snake: SnakeConfig, pop: int, rng: np.random.Generator) -> np.nd
 def time_snakewarp(tables: np.ndarray, snake: SnakeConfig, device: str,
                    **options) -> tuple[float, float]:
     """(wall seconds, process CPU seconds) of one simulate call, after a warm-up compile;
-    ``options`` go to ``simulate`` (e.g. ``block_dim``)."""
-    simulate(tables[:1, :2], snake, device=device, **options)
+    ``options`` go to ``simulate`` (e.g. ``block_dim``). The warm-up is one control step of the
+    whole population, so that it loads the launch shape (and hybrid split) the timing uses."""
+    simulate(tables[:, :1], snake, device=device, **options)
     c0, t0 = time.process_time(), time.perf_counter()
     simulate(tables, snake, device=device, **options)
     return time.perf_counter() - t0, time.process_time() - c0

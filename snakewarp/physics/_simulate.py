@@ -78,12 +78,17 @@ def cuda_block_dim(pop: int, sm_count: int) -> int:
     4,000: 8, 3.1x), and once that would need warps wider than 32 lanes, one block per SM, so
     that no SM gets an extra block (20,000: 152, 1.3x; 64 or 128 per block leave some SMs with
     one block more and lose).
+
+    Every block size is a compile of its own (~30 s on first use), so sizes are rounded up: to
+    a power of two up to a warp, then to whole warps (at most 13 variants; one block per SM
+    still holds, and the warps per SM are the same).
     """
     sms = max(sm_count, 1)
     per_sm = -(-pop // sms)
     if per_sm <= SCHEDULERS_PER_SM * 32:
-        return -(-pop // (SCHEDULERS_PER_SM * sms))
-    return min(per_sm, MAX_BLOCK_DIM)
+        narrow = -(-pop // (SCHEDULERS_PER_SM * sms))
+        return 1 << (narrow - 1).bit_length()
+    return min(-(-per_sm // 32) * 32, MAX_BLOCK_DIM)
 
 
 #: Hybrid launches ("cuda:N+cpu"): a GPU thread runs one snake about 15x slower than a host

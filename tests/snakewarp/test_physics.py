@@ -280,8 +280,9 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
 @pytest.mark.parametrize(
     ("pop", "sms", "expected"),
     # the measured best shapes on an H200 (132 SMs): 200 -> 1, 4,000 -> 8, 20,000 -> 152
-    [(1, 132, 1), (200, 132, 1), (2000, 132, 4), (4000, 132, 8), (16896, 132, 32),
-     (16897, 132, 129), (20000, 132, 152), (10**6, 132, 256), (200, 0, 200)],
+    [(1, 132, 1), (200, 132, 1), (600, 132, 2), (2000, 132, 4), (3000, 132, 8),
+     (4000, 132, 8), (16896, 132, 32), (16897, 132, 160), (20000, 132, 160), (10**6, 132, 256),
+     (200, 0, 224)],
 )
 def test_cuda_block_dim_gives_each_scheduler_one_narrow_warp(pop, sms, expected):
     from snakewarp.physics._simulate import MAX_BLOCK_DIM, SCHEDULERS_PER_SM, cuda_block_dim
