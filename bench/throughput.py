@@ -95,7 +95,7 @@ def main() -> None:
             wall, cpu = time_snakewarp(tables, snake, device)
             sub = pop * snake.n_steps * snake.substeps
             line = (
-                f"{device:7s} pop {pop:6d}: {wall:8.2f} s/trial  {wall / pop * 1e3:7.2f} ms/snake "
+                f"{device:10s} pop {pop:6d}: {wall:8.2f} s/trial  {wall / pop * 1e3:7.2f} ms/snake "
                 f"{sub / wall:10.3e} snake-substeps/s"
             )
             if device == "cpu":
@@ -107,7 +107,8 @@ def main() -> None:
                     sps = float(mj.split()[2].replace(",", ""))
                     mj += f"  ratio {snake.trial_s / 0.001 / sps / per_core:.1f}x per core"
             else:
-                mj = mujoco_columns(snake, tables, device) if pop <= args.mujoco_max_pop \
+                gpu = device.split("+")[0]  # a hybrid "cuda:N+cpu" is compared with its GPU
+                mj = mujoco_columns(snake, tables, gpu) if pop <= args.mujoco_max_pop \
                     else "MuJoCo Warp skipped"
                 if mj.startswith("MuJoCo Warp") and "skipped" not in mj:
                     mj += f"  ratio {float(mj.split()[2]) / wall:.1f}x"
