@@ -24,18 +24,18 @@ step() {  # step NAME COMMAND...: run, log, time
 git rev-parse HEAD >"$OUT/commit.txt" 2>/dev/null || true
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader >"$OUT/gpu.txt"
 cat "$OUT/gpu.txt"
-speed() {  # compile options, throughput beside MuJoCo Warp, a full evolution GPU vs hybrid
-  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
+speed() {  # a full evolution (hybrid, GPU alone), throughput beside MuJoCo Warp, compile options
   step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
 from snakewarp.gaits import sidewinding; from snakewarp.snake import SnakeConfig; s=SnakeConfig(); \
 a=np.stack([sidewinding(s)]*4); c=simulate(a, s, device='cuda:0').com; g=simulate(a, s).com; \
 print('cuda', c[:, -1], 'cpu', g[:, -1])"
-  step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 20000 \
-    --mujoco-max-pop 2000
-  step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
   step evolve_hybrid python3 bench/evolve.py --device cuda:0+cpu --baseline-trials 4 \
     --out /tmp/ev_hybrid
   cp /tmp/ev_hybrid/stats.jsonl "$OUT/evolve_stats.jsonl"
+  step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
+  step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 20000 \
+    --mujoco-max-pop 2000
+  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
 }
 scale() {  # most important first: a call may be taken back before its end
   step experiment python3 bench/experiment.py --device cuda:0+cpu --runs 10 --out /tmp/fig5-any
