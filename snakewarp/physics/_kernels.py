@@ -549,6 +549,7 @@ def simulate_snakes(
     max_pen: wp.array(dtype=float),  # [pop] m
     max_excess: wp.array(dtype=float),  # [pop] rad
     max_speed: wp.array(dtype=float),  # [pop] m/s
+    torque: wp.array2d(dtype=float),  # [pop, 2]: worst servo impulse / (tau_max h), share over
 ):
     s = wp.tid() + offset
     h = dt_control / float(substeps)
@@ -574,6 +575,9 @@ def simulate_snakes(
     pen_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
     excess_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
     speed_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+    torque_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+    servo_rows = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+    servo_over = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
 
     for step in range(n_steps + 1):
         # ---- diagnostics and recording at the control-step boundary
@@ -849,6 +853,14 @@ def simulate_snakes(
                 for k in range(2):
                     if kind[k] == KIND_FORCE:
                         sat[k] = wp.sign(lam_acc[s, 2 * j + k])
+                    if kind[k] == KIND_MOTOR or kind[k] == KIND_FORCE:
+                        # the servo's impulse against its limit (above 1 only where the active
+                        # set did not settle within its sweeps)
+                        ratio = wp.abs(lam[4 + k]) / lam_motor_max
+                        torque_worst = wp.max(torque_worst, ratio)
+                        servo_rows += 1.0
+                        if ratio > 1.05:
+                            servo_over += 1.0
                 j_sat[s, j] = sat
 
             # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and opposite
@@ -942,3 +954,5 @@ def simulate_snakes(
     max_pen[s] = pen_worst
     max_excess[s] = excess_worst
     max_speed[s] = speed_worst
+    torque[s, 0] = torque_worst
+    torque[s, 1] = servo_over / wp.max(servo_rows, 1.0)

@@ -40,6 +40,10 @@ class Rollout:
         at the control-step samples (m).
     max_joint_excess_rad: float32 [pop] worst |joint angle| beyond the limit (rad), same samples.
     max_speed_m_s: float32 [pop] fastest sphere centre at the samples (m/s).
+    max_torque_ratio: float32 [pop] worst servo impulse of any substep over its limit
+        ``max_torque_nm * h`` (1 = saturated; above 1 where the joint solve's active set did not
+        settle within its sweeps, see the physics README).
+    over_torque_share: float32 [pop] share of servo-substeps above 1.05 times the limit.
     """
 
     com: np.ndarray
@@ -48,6 +52,8 @@ class Rollout:
     max_penetration_m: np.ndarray
     max_joint_excess_rad: np.ndarray
     max_speed_m_s: np.ndarray
+    max_torque_ratio: np.ndarray | None = None
+    over_torque_share: np.ndarray | None = None
 
 
 def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
@@ -174,7 +180,6 @@ def simulate(
     box_pad = boxes if n_boxes else np.zeros((1, 2, 3), np.float32)
     if block_dim is not None and not 1 <= int(block_dim) <= MAX_BLOCK_DIM:
         raise ValueError(f"simulate: block_dim must be in 1..{MAX_BLOCK_DIM}, got {block_dim}")
-    a = np.ascontiguousarray(a, dtype=np.float32)
 
     def run(part: np.ndarray, on: str, n_threads: int | None) -> Rollout:
         return _launch(part, snake, dead, box_pad, n_boxes, on, record == "segments",
@@ -263,8 +268,9 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
     ]
     per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
-        (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 12)
+        (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20)
     _check_fits(pop, per_snake, device)
+    a = np.ascontiguousarray(a, dtype=np.float32)
     d_angles = wp.array(a, dtype=float, device=device)
     d_dead = wp.array(dead, dtype=int, device=device)
     d_lo = wp.array(np.ascontiguousarray(box_pad[:, 0]), dtype=wp.vec3, device=device)
@@ -276,6 +282,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     d_pen = z(pop, float)
     d_exc = z(pop, float)
     d_speed = z(pop, float)
+    d_torque = z((pop, 2), float)
 
     def args(offset: int) -> list:
         return [
@@ -307,6 +314,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
             d_pen,
             d_exc,
             d_speed,
+            d_torque,
         ]
 
     if wp.get_device(device).is_cpu:
@@ -336,6 +344,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         wp.launch(simulate_snakes, dim=pop, inputs=args(0), device=device, block_dim=block_dim)
         wp.synchronize_device(device)
 
+    torque = d_torque.numpy().astype(np.float32)
     return Rollout(
         com=d_com.numpy().reshape(pop, steps + 1, 3).astype(np.float32),
         segments=d_segs.numpy().reshape(pop, steps + 1, n, 3).astype(np.float32) if rec else None,
@@ -343,4 +352,6 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         max_penetration_m=d_pen.numpy().astype(np.float32),
         max_joint_excess_rad=d_exc.numpy().astype(np.float32),
         max_speed_m_s=d_speed.numpy().astype(np.float32),
+        max_torque_ratio=torque[:, 0].copy(),
+        over_torque_share=torque[:, 1].copy(),
     )

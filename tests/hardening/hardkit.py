@@ -429,7 +429,8 @@ def extreme_tables(pop: int, steps: int, joints: int, lim: float) -> dict[str, n
             for k, v in out.items()}
 
 
-ROLLOUT_FIELDS = ("com", "energy_j", "max_penetration_m", "max_joint_excess_rad", "max_speed_m_s")
+ROLLOUT_FIELDS = ("com", "energy_j", "max_penetration_m", "max_joint_excess_rad", "max_speed_m_s",
+                  "max_torque_ratio", "over_torque_share")
 
 
 def check_rollout(r) -> None:

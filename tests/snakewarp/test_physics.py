@@ -143,6 +143,22 @@ def test_joint_angles_stay_within_limits():
     assert limp.max_joint_excess_rad.max() < JOINT_LIMIT_TOL_RAD
 
 
+def test_servos_keep_to_their_torque_limit_but_in_rare_unsettled_substeps():
+    """A servo's impulse is capped at max_torque * h by the joint solve's active set; where it
+    does not settle within its sweeps the last solve may exceed it (measured: 0.3-0.8 % of
+    servo-substeps of sidewinding, 0.0 % with 12 sweeps, 8 % with 3). Holding still needs far
+    less than full torque; limp joints have no servo."""
+    snake = SnakeConfig(n_steps=40)
+    ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
+    r = simulate(ref, snake)
+    assert np.all(r.over_torque_share < 0.02)
+    assert r.max_torque_ratio.max() >= 1.0  # the gaits do saturate their servos
+    still = simulate(gaits.zero(snake, steps=40)[None], snake)
+    assert still.max_torque_ratio[0] < 0.05 and still.over_torque_share[0] == 0.0
+    limp = simulate(ref[:1], snake, dead_joints=tuple(range(snake.n_joints)))
+    assert limp.max_torque_ratio[0] == 0.0 and limp.over_torque_share[0] == 0.0
+
+
 def test_passive_chain_dropped_from_a_height_gains_no_energy():
     snake = SnakeConfig(n_steps=40)
     tab = gaits.zero(snake, steps=40)[None]
