@@ -282,6 +282,34 @@ def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix
 
 
 @wp.func
+def mul_servo(m: wp.spatial_matrix, f: wp.spatial_vector, transpose: int) -> wp.spatial_vector:
+    """m @ f (m^T @ f if ``transpose``) for f zero outside rows 4 and 5, the servo rows: fixed
+    impulses of saturated servos are the only nonzero entries of ``j_fix``."""
+    out = wp.spatial_vector()
+    for r in range(6):
+        if transpose != 0:
+            out[r] = m[4, r] * f[4] + m[5, r] * f[5]
+        else:
+            out[r] = m[r, 4] * f[4] + m[r, 5] * f[5]
+    return out
+
+
+@wp.func
+def servo_rows(m: wp.spatial_matrix, x: wp.spatial_vector, transpose: int) -> wp.vec2:
+    """Rows 4 and 5 (the servo rows) of m @ x (of m^T @ x if ``transpose``)."""
+    out = wp.vec2()
+    for k in range(2):
+        v = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        for c in range(6):
+            if transpose != 0:
+                v = v + m[c, 4 + k] * x[c]
+            else:
+                v = v + m[4 + k, c] * x[c]
+        out[k] = v
+    return out
+
+
+@wp.func
 def held_inverse_mass(
     b_n: wp.array2d(dtype=wp.vec3),
     b_f: wp.array2d(dtype=float),
@@ -576,7 +604,7 @@ def simulate_snakes(
     excess_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
     speed_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
     torque_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-    servo_rows = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+    n_servo = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
     servo_over = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
 
     for step in range(n_steps + 1):
@@ -730,11 +758,11 @@ def simulate_snakes(
                 for j in range(start, n_joints):
                     m = j_mask[s, j]
                     f = j_fix[s, j]
-                    af = j_d[s, j] @ f
+                    af = mul_servo(j_d[s, j], f, 0)
                     if j > 0:
-                        af = af + wp.transpose(j_b[s, j]) @ j_fix[s, j - 1]
+                        af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
                     if j < n_joints - 1:
-                        af = af + j_b[s, j + 1] @ j_fix[s, j + 1]
+                        af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
                     rhs = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
                     dm = mask_sym(j_d[s, j], m)
                     if j > 0:
@@ -766,11 +794,12 @@ def simulate_snakes(
                     fix = j_fix[s, j]
                     c = j_c[s, j]
                     ang = j_ang[s, j]
-                    dc = j_d[s, j] @ lam
+                    # the servo rows of J W J^T lambda: how far the solve moves each angle
+                    dc = servo_rows(j_d[s, j], lam, 0)
                     if j > 0:
-                        dc = dc + wp.transpose(j_b[s, j]) @ j_lam[s, j - 1]
+                        dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
                     if j < n_joints - 1:
-                        dc = dc + j_b[s, j + 1] @ j_lam[s, j + 1]
+                        dc = dc + servo_rows(j_b[s, j + 1], j_lam[s, j + 1], 0)
                     changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                     for k in range(2):
                         row = 4 + k
@@ -781,14 +810,14 @@ def simulate_snakes(
                                 mask[row] = 0.0
                                 fix[row] = wp.sign(acc + lam[row]) * lam_motor_max - acc
                                 changed = 1
-                        elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[row]) > 0.0:
+                        elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
                             # full torque would carry the joint past its servo target
                             kind[k] = KIND_MOTOR
                             mask[row] = 1.0
                             fix[row] = 0.0
                             changed = 1
                         elif kind[k] != KIND_LIMIT:
-                            pred = ang[k] + dc[row]
+                            pred = ang[k] + dc[k]
                             if wp.abs(pred) > limit:
                                 kind[k] = KIND_LIMIT
                                 mask[row] = 1.0
@@ -858,7 +887,7 @@ def simulate_snakes(
                         # set did not settle within its sweeps)
                         ratio = wp.abs(lam[4 + k]) / lam_motor_max
                         torque_worst = wp.max(torque_worst, ratio)
-                        servo_rows += 1.0
+                        n_servo += 1.0
                         if ratio > 1.05:
                             servo_over += 1.0
                 j_sat[s, j] = sat
@@ -955,4 +984,4 @@ def simulate_snakes(
     max_excess[s] = excess_worst
     max_speed[s] = speed_worst
     torque[s, 0] = torque_worst
-    torque[s, 1] = servo_over / wp.max(servo_rows, 1.0)
+    torque[s, 1] = servo_over / wp.max(n_servo, 1.0)
