@@ -2,11 +2,11 @@
 # The GPU benchmarks as run on the lent device (see ../shared/gpu/README.md for bringing Warp).
 # Usage on the device, after Warp and the wheels are unpacked into /tmp/site:
 #   bash bench/device_run.sh all     # speed, then scale, most important first (one call)
-#   bash bench/device_run.sh speed   # compile options, CUDA smoke, throughput beside MuJoCo
-#                                    # Warp, a full evolution on the GPU and GPU + host cores
-#   bash bench/device_run.sh scale   # the Fig. 5 experiment (hybrid, kept as
-#                                    # experiment.tar.xz; then GPU alone), CPU/CUDA agreement,
-#                                    # the largest population
+#   bash bench/device_run.sh speed   # CUDA smoke, a full evolution on GPU + host cores and on
+#                                    # the GPU alone, the Fig. 5 experiment on GPU + host cores
+#                                    # (kept as experiment.tar.xz), throughput beside MuJoCo Warp
+#   bash bench/device_run.sh scale   # CPU/CUDA agreement, the largest population, compile
+#                                    # options, the Fig. 5 experiment on the GPU alone
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -24,7 +24,7 @@ step() {  # step NAME COMMAND...: run, log, time
 git rev-parse HEAD >"$OUT/commit.txt" 2>/dev/null || true
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader >"$OUT/gpu.txt"
 cat "$OUT/gpu.txt"
-speed() {  # a full evolution (hybrid, GPU alone), throughput beside MuJoCo Warp, compile options
+speed() {  # most important first: a call may be taken back before its end
   step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
 from snakewarp.gaits import sidewinding; from snakewarp.snake import SnakeConfig; s=SnakeConfig(); \
 a=np.stack([sidewinding(s)]*4); c=simulate(a, s, device='cuda:0').com; g=simulate(a, s).com; \
@@ -33,17 +33,17 @@ print('cuda', c[:, -1], 'cpu', g[:, -1])"
     --out /tmp/ev_hybrid
   cp /tmp/ev_hybrid/stats.jsonl "$OUT/evolve_stats.jsonl"
   step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
-  step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 20000 \
-    --mujoco-max-pop 2000
-  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
-}
-scale() {  # most important first: a call may be taken back before its end
   step experiment python3 bench/experiment.py --device cuda:0+cpu --runs 10 --out /tmp/fig5-any
   tar -C /tmp -cJf "$OUT/experiment.tar.xz" --exclude=checkpoint.json fig5-any
-  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
+  step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 20000 \
+    --mujoco-max-pop 2000
+}
+scale() {
   step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
   step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
 import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
+  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
+  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
 }
 case "${1:-all}" in
   all) speed; scale ;;
