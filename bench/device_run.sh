@@ -28,7 +28,10 @@ speed() {  # most important first: a call may be taken back before its end
   step smoke python3 -c "import numpy as np; from snakewarp.physics import simulate; \
 from snakewarp.gaits import sidewinding; from snakewarp.snake import SnakeConfig; s=SnakeConfig(); \
 a=np.stack([sidewinding(s)]*4); c=simulate(a, s, device='cuda:0').com; g=simulate(a, s).com; \
-print('cuda', c[:, -1], 'cpu', g[:, -1])"
+print('cuda', c[:, -1], 'cpu', g[:, -1]); a=np.concatenate([a[:, :20]] * 100); \
+h=simulate(a, s, device='cuda:0+cpu').com; c=simulate(a, s, device='cuda:0').com; \
+g=simulate(a, s).com; print('hybrid of 400 = cuda on the first 190:', \
+np.array_equal(h[:190], c[:190]), '= cpu on the last 210:', np.array_equal(h[190:], g[190:]))"
   step evolve_hybrid python3 bench/evolve.py --device cuda:0+cpu --baseline-trials 4 \
     --out /tmp/ev_hybrid
   cp /tmp/ev_hybrid/stats.jsonl "$OUT/evolve_stats.jsonl"
