@@ -35,11 +35,11 @@ np.array_equal(h[:190], c[:190]), '= cpu on the last 210:', np.array_equal(h[190
   step evolve_hybrid python3 bench/evolve.py --device cuda:0+cpu --baseline-trials 4 \
     --out /tmp/ev_hybrid
   cp /tmp/ev_hybrid/stats.jsonl "$OUT/evolve_stats.jsonl"
-  step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
   step experiment python3 bench/experiment.py --device cuda:0+cpu --runs 10 --out /tmp/fig5-any
   tar -C /tmp -cJf "$OUT/experiment.tar.xz" --exclude=checkpoint.json fig5-any
   step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 20000 \
-    --mujoco-max-pop 2000
+    --mujoco-max-pop 200
+  step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
 }
 scale() {
   step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
