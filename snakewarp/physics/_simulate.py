@@ -193,6 +193,8 @@ def simulate(
         raise ValueError(f"simulate: a hybrid device is 'cuda:N+cpu', got {device!r}")
     cores = threads or max((os.cpu_count() or 2) - 1, 1)
     n_host = host_share(pop, cores, wp.get_device(gpus[0]).sm_count)
+    if n_host == pop:  # the GPU has nothing to do: every core for the host
+        return run(a, "cpu", threads)
     return _split_launch(run, a, gpus[0], cores, n_host)
 
 
