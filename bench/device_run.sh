@@ -39,9 +39,9 @@ np.array_equal(h[:190], c[:190]), '= cpu on the last 210:', np.array_equal(h[190
   tar -C /tmp -cJf "$OUT/experiment.tar.xz" --exclude=checkpoint.json fig5-any
   step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 20000 \
     --mujoco-max-pop 200
-  step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
 }
 scale() {
+  step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
   step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
   step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
 import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
