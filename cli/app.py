@@ -92,6 +92,7 @@ def evolve(
     """Run one evolution with the paper's defaults (Table 1), checkpointing every generation."""
     try:
         from snakewarp.config import EvolveConfig, load_config, merge
+        from snakewarp.physics import check_device
         from snakewarp.runner import start_run
 
         cfg = load_config(config) if config else EvolveConfig()
@@ -100,6 +101,7 @@ def evolve(
                           "gp.population_size": population, "gp.max_generations": generations,
                           "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
                           "device": device})
+        check_device(cfg.device)
         try:
             grammar_text = grammar.read_text()
         except OSError as e:
@@ -127,9 +129,11 @@ def resume(
 ) -> None:
     """Continue a run from its last checkpoint (same result as an uninterrupted run on CPU)."""
     try:
+        from snakewarp.physics import check_device
         from snakewarp.runner import resume_run
 
         run = resume_run(run_dir)
+        check_device(run.cfg.device)
     except _user_errors() as e:
         _fail(str(e))
     except OSError as e:
@@ -240,6 +244,11 @@ def experiment(
         overrides = {"gp.population_size": population, "gp.max_generations": generations,
                      "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
                      "device": device}
+        if backend == "local":  # a Ray cluster's devices are its workers' to check
+            from snakewarp.physics import check_device
+
+            for d in sorted(set(devices.split(",") if devices else [device or base.device])):
+                check_device(d.strip())
         try:
             grammar_text = grammar.read_text()
         except OSError as e:

@@ -4,6 +4,6 @@ import warp as wp
 
 wp.config.log_level = wp.LOG_WARNING  # the start-up banner is noise in a CLI; warnings show
 
-from snakewarp.physics._simulate import Rollout, simulate  # noqa: E402
+from snakewarp.physics._simulate import Rollout, check_device, simulate  # noqa: E402
 
-__all__ = ["Rollout", "simulate"]
+__all__ = ["Rollout", "check_device", "simulate"]

@@ -15,7 +15,7 @@ from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, simulate_snakes
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
 
-__all__ = ["Rollout", "simulate"]
+__all__ = ["Rollout", "check_device", "simulate"]
 
 _LOCK = threading.Lock()
 #: scratch layout: "auto" (interleaved on CUDA, per snake on CPU), or forced "snake" /
@@ -123,6 +123,18 @@ def host_share(pop: int, host_cores: int, sm_count: int) -> int:
     return min(pop, max(cores * HOST_SNAKES_PER_CORE, round(pop * cores / (cores + gpu_cores))))
 
 
+def check_device(device: str) -> None:
+    """Raise ValueError, naming the devices Warp sees, unless every part of ``device`` ("cpu",
+    "cuda:N" or "cuda:N+cpu") exists on this machine."""
+    for part in device.split("+"):
+        try:
+            wp.get_device(part)
+        except (ValueError, RuntimeError):
+            seen = ", ".join(d.alias for d in wp.get_devices())
+            raise ValueError(f"device {device!r}: {part} is not available on this machine "
+                             f"(Warp sees: {seen})") from None
+
+
 def _ensure_loaded(device: str, block_dim: int | None) -> None:
     with _LOCK:
         if (device, block_dim) not in _LOADED:
@@ -185,6 +197,7 @@ def simulate(
         return _launch(part, snake, dead, box_pad, n_boxes, on, record == "segments",
                        float(drop_height_m), n_threads, block_dim)
 
+    check_device(device)
     parts = device.split("+")
     if len(parts) == 1:
         return run(a, device, threads)

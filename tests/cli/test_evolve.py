@@ -72,6 +72,16 @@ def test_bad_option_values_are_named(tmp_path, tiny_config):
     assert r.exit_code == 2 and "variant" in r.output
 
 
+def test_device_this_machine_lacks_is_named_before_anything_is_written(tmp_path, tiny_config):
+    import warp as wp
+
+    missing = f"cuda:{len(wp.get_cuda_devices())}"  # one past the last GPU Warp sees
+    for device in (missing, f"{missing}+cpu"):
+        r = _evolve(tmp_path / "run", tiny_config, "--device", device)
+        assert r.exit_code == 2 and f"{missing} is not available on this machine" in r.output
+        assert "Warp sees: cpu" in r.output and not (tmp_path / "run").exists()
+
+
 def test_missing_grammar_is_named(tmp_path, tiny_config):
     r = runner.invoke(app, ["evolve", "--grammar", str(tmp_path / "nope.bnf"), "--config",
                             str(tiny_config), "--out", str(tmp_path / "run")])
