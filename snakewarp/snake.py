@@ -50,6 +50,12 @@ class SnakeConfig(BaseModel):
     substeps: int = Field(
         20, ge=1, le=1000, description="physics substeps per control step (2.5 ms steps)"
     )
+    solver_sweeps: int = Field(
+        6, ge=1, le=64,
+        description="most active-set sweeps of the joint solve per substep: 12 keep the servos "
+        "within their torque limit in practically every substep at 11-35 % more CPU time (see "
+        "Rollout.over_torque_share and the physics README)",
+    )
 
     @model_validator(mode="after")
     def _dynamic_not_above_static(self) -> SnakeConfig:

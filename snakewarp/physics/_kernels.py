@@ -59,7 +59,6 @@ KIND_FREE = wp.constant(1.0)  # dead axis within its limits: no row
 KIND_FORCE = wp.constant(2.0)  # saturated motor: fixed lambda = +-tau_max h^2
 KIND_LIMIT = wp.constant(3.0)  # axis at its hard limit: equality row at the limit
 COMPLIANCE = wp.constant(1.0e-3)
-SWEEPS = wp.constant(6)
 ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
 
 
@@ -517,6 +516,7 @@ def simulate_snakes(
     n_seg: int,
     n_steps: int,
     substeps: int,
+    sweeps: int,  # most active-set sweeps of the joint solve per substep
     radius: float,
     mass: float,
     limit: float,
@@ -751,7 +751,7 @@ def simulate_snakes(
             for j in range(n_joints):
                 chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
             start = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-            for sweep in range(SWEEPS):
+            for sweep in range(sweeps):
                 # block Cholesky of the tridiagonal J W J^T dlam = -C, from joint `start` on
                 # (rows before it are unchanged); rows that are free or force-limited are
                 # identity rows carrying their fixed lambda
@@ -783,7 +783,7 @@ def simulate_snakes(
                         y = y - j_x[s, j + 1] @ lam_next
                     lam_next = upper_solve(j_l[s, j], y)
                     j_lam[s, j] = lam_next
-                if sweep == SWEEPS - 1:
+                if sweep == sweeps - 1:
                     break
                 # active set: motor torque limits, then angle limits of unpowered axes
                 start = n_joints

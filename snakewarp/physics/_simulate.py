@@ -309,6 +309,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
             n,
             steps,
             snake.substeps,
+            snake.solver_sweeps,
             snake.radius_m,
             snake.mass_kg,
             snake.joint_limit_rad,

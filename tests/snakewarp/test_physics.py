@@ -145,9 +145,9 @@ def test_joint_angles_stay_within_limits():
 
 def test_servos_keep_to_their_torque_limit_but_in_rare_unsettled_substeps():
     """A servo's impulse is capped at max_torque * h by the joint solve's active set; where it
-    does not settle within its sweeps the last solve may exceed it (measured: 0.3-0.8 % of
-    servo-substeps of sidewinding, 0.0 % with 12 sweeps, 8 % with 3). Holding still needs far
-    less than full torque; limp joints have no servo."""
+    does not settle within its ``solver_sweeps`` the last solve may exceed it (measured: 0.3-0.8 %
+    of servo-substeps of sidewinding at the default 6, 0.0 % with 12, 8 % with 3). Holding still
+    needs far less than full torque; limp joints have no servo."""
     snake = SnakeConfig(n_steps=40)
     ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
     r = simulate(ref, snake)
@@ -157,6 +157,10 @@ def test_servos_keep_to_their_torque_limit_but_in_rare_unsettled_substeps():
     assert still.max_torque_ratio[0] < 0.05 and still.over_torque_share[0] == 0.0
     limp = simulate(ref[:1], snake, dead_joints=tuple(range(snake.n_joints)))
     assert limp.max_torque_ratio[0] == 0.0 and limp.over_torque_share[0] == 0.0
+    # more sweeps let the active set settle: the servos then keep to their limit
+    settled = simulate(ref, snake.model_copy(update={"solver_sweeps": 12}))
+    assert settled.over_torque_share.mean() < 0.25 * r.over_torque_share.mean()
+    assert settled.over_torque_share.max() < 0.002
 
 
 def test_passive_chain_dropped_from_a_height_gains_no_energy():
