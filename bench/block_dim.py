@@ -52,16 +52,19 @@ def precompile(block_dims: list[int], device: str) -> None:
 
 def warm_up(device: str, max_pop: int) -> float:
     """Compile, in parallel, every launch shape ``simulate`` may pick for up to ``max_pop``
-    snakes on each CUDA part of ``device`` ("cuda:N" or "cuda:N+cpu"); seconds taken. Benches
-    call it so that no compile lands inside a timing."""
+    snakes on each CUDA part of ``device`` ("cpu", "cuda:N" or "cuda:N+cpu"), and load each
+    part's kernel into this process; seconds taken. Benches call it so that no compile lands
+    inside a timing."""
     import warp as wp
 
     t0 = time.perf_counter()
+    snake = SnakeConfig(n_steps=1)
     for part in device.split("+"):
         dev = wp.get_device(part)
         if not dev.is_cpu:
             shapes = {sim.cuda_block_dim(n, dev.sm_count) for n in range(1, max_pop + 1)}
             precompile(sorted(shapes), part)
+        sim.simulate(np.zeros((1, 1, snake.n_joints, 2), np.float32), snake, device=part)
     return time.perf_counter() - t0
 
 

@@ -72,8 +72,6 @@ def main(argv=None) -> int:
         run = start_run(Path(args.out) if args.out else Path(tmp) / "run", cfg, grammar_text)
         ev = TimedEvaluator(SnakeEvaluator.from_config(cfg))
         warm_up(args.device, args.population)  # compile kernels outside the timing
-        for part in args.device.split("+"):
-            SnakeEvaluator.from_config(merge(cfg, {"device": part}))(["time ; time"])
         t0 = time.perf_counter()
         run_until_done([run], evaluators={evaluator_key(cfg): ev})
         total = time.perf_counter() - t0

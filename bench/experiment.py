@@ -57,8 +57,6 @@ def main(argv=None) -> int:
         ev0 = evs[devices[0]]
         for d in devices:  # compile and load kernels outside the timing
             warm_up(d, len(specs) * args.population)
-            for part in d.split("+"):
-                SnakeEvaluator.from_config(merge(cfg, {"device": part}))(pops[0][:2])
         t0 = time.perf_counter()
         for p in pops:
             ev0(p)
