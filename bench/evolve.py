@@ -22,7 +22,6 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 import numpy as np  # noqa: E402
 
-import lpcsg  # noqa: E402
 from bench.block_dim import warm_up  # noqa: E402
 from snakewarp.config import EvolveConfig, merge  # noqa: E402
 from snakewarp.controller import angle_table  # noqa: E402
