@@ -86,6 +86,11 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         "displacement_m": dist, "trial_s": s.n_steps * s.dt_control_s,
         "speed_m_s": dist / (s.n_steps * s.dt_control_s),
         "recorded_fitness": genotype.recorded_fitness if same_conditions else None,
+        # how physical the trial was: see Rollout and snakewarp/physics/README.md
+        "max_penetration_m": float(roll.max_penetration_m[0]),
+        "max_speed_m_s": float(roll.max_speed_m_s[0]),
+        "max_torque_ratio": float(roll.max_torque_ratio[0]),
+        "over_torque_share": float(roll.over_torque_share[0]),
         "files": files,
     }
     atomic_write(out / "replay.json", json.dumps(summary, indent=1) + "\n")
@@ -94,6 +99,10 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
              f"({summary['speed_m_s']:.3f} m/s)"]
     if summary["recorded_fitness"] is not None:
         lines.append(f"recorded       {summary['recorded_fitness']:.4f} (by the run)")
+    lines.append(f"servo torque   worst {summary['max_torque_ratio']:.2f}x its limit in a substep, "
+                 f"{100 * summary['over_torque_share']:.2f} % of servo-substeps over 1.05x")
+    lines.append(f"plausibility   fastest sphere {summary['max_speed_m_s']:.2f} m/s, deepest "
+                 f"overlap {1000 * summary['max_penetration_m']:.1f} mm")
     atomic_write(out / "fitness.txt", "\n".join(lines) + "\n")
     return summary
 

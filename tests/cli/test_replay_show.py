@@ -22,7 +22,10 @@ def test_replay_run_dir_and_genotype_file(tmp_path, tiny_config):
     assert r.exit_code == 0, r.output
     rep = json.loads((run / "replay" / "replay.json").read_text())
     assert rep["fitness"] == rep["recorded_fitness"]
-    assert "recorded" in (run / "replay" / "fitness.txt").read_text()
+    text = (run / "replay" / "fitness.txt").read_text()
+    assert "recorded" in text and "servo torque" in text and "plausibility" in text
+    assert 0.0 <= rep["over_torque_share"] <= 1.0 and rep["max_torque_ratio"] >= 0.0
+    assert 0.0 <= rep["max_speed_m_s"] < 20.0 and rep["max_penetration_m"] < 0.005
     # a bare genotype file replays with default settings (180 steps here, not the run's 20)
     r = runner.invoke(app, ["replay", str(run / "best.xml"), "--grammar", str(GRAMMAR),
                             "--out", str(tmp_path / "rep2"), "--no-gif", "--scene", "pen"])
