@@ -53,8 +53,8 @@ class SnakeConfig(BaseModel):
     solver_sweeps: int = Field(
         6, ge=1, le=64,
         description="most active-set sweeps of the joint solve per substep: 12 keep the servos "
-        "within their torque limit in practically every substep at 11-35 % more CPU time (see "
-        "Rollout.over_torque_share and the physics README)",
+        "within their torque limit in practically every substep for 2-11 % more time "
+        "(bench/servo_torque.py; Rollout.over_torque_share)",
     )
 
     @model_validator(mode="after")

@@ -146,7 +146,7 @@ def test_joint_angles_stay_within_limits():
 def test_servos_keep_to_their_torque_limit_but_in_rare_unsettled_substeps():
     """A servo's impulse is capped at max_torque * h by the joint solve's active set; where it
     does not settle within its ``solver_sweeps`` the last solve may exceed it (measured: 0.3-0.8 %
-    of servo-substeps of sidewinding at the default 6, 0.0 % with 12, 8 % with 3). Holding still
+    of servo-substeps of sidewinding at the default 6, 0.01 % with 12, 6 % with 3). Holding still
     needs far less than full torque; limp joints have no servo."""
     snake = SnakeConfig(n_steps=40)
     ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
