@@ -11,12 +11,14 @@ Defaults describe a robot of plausible size and strength (the paper gives no num
   for sidewinding, not enough to hold the whole body up as a rigid beam;
 * rubber-on-floor Coulomb friction (static 0.8 > dynamic 0.6) and little bounce;
 * 20 physics substeps per 50 ms control step (2.5 ms): doubling them changes the mean fitness
-  of every reference sidewinding gait by <= 4 % but the chaotic sidewinding_w1 (7 %, within
-  its standard error; bench/substeps.py, table in snakewarp/physics/README.md) at ~50 ms of CPU
-  per 9 s trial; rolling moves 4 %, and 40 substeps (2x the cost) do not converge it (17 % from
-  40 to 80). 10 substeps move sidewinding_w1.5 by 46 %;
-* servos without a speed limit: constant desired poses settle at rest without one
-  (snakewarp/physics/README.md, "Energy").
+  of every reference gait by <= 7 % (sidewinding_w1, within its standard error) except
+  sidewinding_w1.5, whose 9 s mean measures when a chaotic transient ends (56 %; its locked
+  speed agrees at 20, 40 and 80) (bench/substeps.py, table in snakewarp/physics/README.md), at
+  ~70 ms of CPU per 9 s trial; rolling moves 4 %, and 40 substeps (2x the cost) do not
+  converge it (16 % from 40 to 80);
+* 12 active-set sweeps of the joint solve per substep (``solver_sweeps``);
+* servos without a speed limit: constant desired poses settle without one (all but 2 of the
+  260 test poses at rest by the end of the trial; snakewarp/physics/README.md, "Energy").
 """
 
 from __future__ import annotations
@@ -51,10 +53,12 @@ class SnakeConfig(BaseModel):
         20, ge=1, le=1000, description="physics substeps per control step (2.5 ms steps)"
     )
     solver_sweeps: int = Field(
-        6, ge=1, le=64,
-        description="most active-set sweeps of the joint solve per substep: 12 keep the servos "
-        "within their torque limit in practically every substep for 2-11 % more time "
-        "(bench/servo_torque.py; Rollout.over_torque_share)",
+        12, ge=1, le=64,
+        description="most active-set sweeps of the joint solve per substep. The motor rows flip "
+        "between saturated and tracking for several sweeps; 12 settle practically every "
+        "substep (reference gaits within 1.5 % of the fitness of 48 sweeps, servos over "
+        "their torque limit in 0.00-0.01 % of servo-substeps), 6 leave two of the nine "
+        "reference gaits 31 % and 90 % off for 8 % less time (bench/servo_torque.py)",
     )
 
     @model_validator(mode="after")
