@@ -4,7 +4,8 @@
 #   bash bench/device_run.sh all     # speed, then scale, most important first (one call)
 #   bash bench/device_run.sh speed   # CUDA smoke, a full evolution on GPU + host cores and on
 #                                    # the GPU alone, the Fig. 5 experiment on GPU + host cores
-#                                    # (kept as experiment.tar.xz), throughput beside MuJoCo Warp
+#                                    # (kept as experiment.tar.xz), throughput beside MuJoCo Warp,
+#                                    # what the sweep cap costs a launch
 #   bash bench/device_run.sh scale   # CPU/CUDA agreement, the largest population, compile
 #                                    # options, the Fig. 5 experiment on the GPU alone
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
@@ -39,6 +40,7 @@ np.array_equal(h[:190], c[:190]), '= cpu on the last 210:', np.array_equal(h[190
   tar -C /tmp -cJf "$OUT/experiment.tar.xz" --exclude=checkpoint.json fig5-any
   step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 20000 \
     --mujoco-max-pop 200
+  step servo_torque python3 bench/servo_torque.py --device cuda:0 --sweeps 3 6 12
 }
 scale() {
   step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu

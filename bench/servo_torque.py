@@ -1,7 +1,7 @@
 """How well the joint solve's sweep cap keeps the servos to their torque limit, and what it
 does to fitness.
 
-    python bench/servo_torque.py [--sweeps 3 6 12 24] [--steps 180]
+    python bench/servo_torque.py [--sweeps 3 6 12 24] [--steps 180] [--device cpu|cuda:0]
 
 The joint solve caps a servo's impulse at ``max_torque * h`` with an active set of at most
 ``SnakeConfig.solver_sweeps`` sweeps a substep; where it has not settled, the last solve may ask
@@ -11,7 +11,8 @@ times the limit (``Rollout.over_torque_share``), the worst ratio of any substep
 (``Rollout.max_torque_ratio``), the fastest sphere, the fitness against a settled solve
 (``TIGHT`` sweeps: the median and worst relative change, of at least 1 fitness point; the
 random and extreme tables are chaotic, so only their median says much), and the wall time
-against the default cap measured in the same run (one thread, so that the times compare).
+against the default cap measured in the same run (one thread on the CPU, so that the times
+compare; on a GPU each set is one launch, whose time is its slowest snake's).
 """
 
 from __future__ import annotations
@@ -51,13 +52,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sweeps", nargs="+", type=int, default=[3, 6, 12, 24])
     ap.add_argument("--steps", type=int, default=180)
+    ap.add_argument("--device", default="cpu")
     args = ap.parse_args()
     base = SnakeConfig(n_steps=args.steps)
     sets = table_sets(base)
     default = base.solver_sweeps
     caps = sorted(set(args.sweeps) | {default})
-    print(f"{args.steps} control steps x {base.substeps} substeps; default cap {default} sweeps; "
-          f"fitness against {TIGHT} sweeps")
+    print(f"{args.device}: {args.steps} control steps x {base.substeps} substeps; default cap "
+          f"{default} sweeps; fitness against {TIGHT} sweeps")
     print("| tables | sweeps | over-torque share: median, max | worst ratio: median, max | "
           "fastest sphere m/s | fitness change: median, worst | wall s | time vs default |")
     print("|---|---|---|---|---|---|---|---|")
@@ -65,9 +67,10 @@ def main() -> None:
         rows = {}
         for cap in [TIGHT, *caps]:
             snake = base.model_copy(update={"solver_sweeps": cap})
-            simulate(tables[:1, :1], snake, threads=1)  # load the kernel outside the timing
+            # load the kernel (and on a GPU compile the launch shape) outside the timing
+            simulate(tables[:, :1], snake, device=args.device, threads=1)
             t0 = time.perf_counter()
-            r = simulate(tables, snake, threads=1)
+            r = simulate(tables, snake, device=args.device, threads=1)
             rows[cap] = (r, time.perf_counter() - t0)
         tight = fitness(rows[TIGHT][0].com, base)
         for cap in caps:
