@@ -6,8 +6,8 @@
 #                                    # the GPU alone, the Fig. 5 experiment on GPU + host cores
 #                                    # (kept as experiment.tar.xz), throughput beside MuJoCo Warp,
 #                                    # what the sweep cap costs a launch
-#   bash bench/device_run.sh scale   # CPU/CUDA agreement, the largest population, compile
-#                                    # options, the Fig. 5 experiment on the GPU alone
+#   bash bench/device_run.sh scale   # the largest population, CPU/CUDA agreement, evolution
+#                                    # and Fig. 5 on the GPU alone, compile options
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -42,13 +42,13 @@ np.array_equal(h[:190], c[:190]), '= cpu on the last 210:', np.array_equal(h[190
     --mujoco-max-pop 200
   step servo_torque python3 bench/servo_torque.py --device cuda:0 --sweeps 3 6 12
 }
-scale() {
-  step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
-  step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+scale() {  # most important first: the largest population, agreement, the GPU-alone runs
   step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
 import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
-  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
+  step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+  step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
+  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
 }
 case "${1:-all}" in
   all) speed; scale ;;

@@ -97,13 +97,15 @@ def cuda_block_dim(pop: int, sm_count: int) -> int:
     return min(-(-per_sm // 32) * 32, MAX_BLOCK_DIM)
 
 
-#: Hybrid launches ("cuda:N+cpu"): a GPU thread runs one snake about 15x slower than a host
-#: core (H200: 1.13 s per 9 s trial at 200 snakes, whatever the shape, against 75 ms on a core),
+#: Hybrid launches ("cuda:N+cpu"): a GPU thread runs one snake about 10x slower than a host
+#: core (H100 with 16 host cores, 12 sweeps, bench/throughput.py: 1.25 s per 9 s trial at 200
+#: snakes, whatever the shape, against 129 ms per snake-trial on each of 15 busy host threads),
 #: so while the GPU runs its shortest launch a host core finishes this many snakes ...
-HOST_SNAKES_PER_CORE = 14
+HOST_SNAKES_PER_CORE = 9
 #: ... and a saturated GPU simulates as many snakes at once as this many host cores per SM
-#: (H200: 20,000 snakes in 8.4 s = 2,400 per second, against 13 per second on a core; 132 SMs)
-GPU_CORES_PER_SM = 1.36
+#: (same H100: 20,000 snakes in 10.7 s = 1,870 per second, against 7.75 per second on a core;
+#: 132 SMs)
+GPU_CORES_PER_SM = 1.83
 
 
 def host_share(pop: int, host_cores: int, sm_count: int) -> int:
