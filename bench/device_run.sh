@@ -46,6 +46,7 @@ scale() {  # most important first: the largest population, agreement, the GPU-al
   step population python3 -c "import sys; sys.path.insert(0, 'tests/hardening'); \
 import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0', steps=2, start=65536)]"
   step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+  step throughput_hybrid python3 bench/throughput.py --devices cuda:0+cpu cuda:0 --pops 200 20000
   step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
   step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
