@@ -1,6 +1,7 @@
 """Convergence of reference-gait fitness with the number of physics substeps.
 
     python bench/substeps.py [--substeps 10 20 40 80] [--replicas 8] [--steps 180]
+    python bench/substeps.py --runs EXPERIMENT_DIR [--substeps 20 40 80] [--replicas 4]
 
 Fitness = 100 * displacement / (2 * body_length), as in the paper. Each reference gait of
 ``snakewarp.gaits.REFERENCE_GAITS`` is run as an ensemble of ``replicas`` copies whose angles are
@@ -9,6 +10,10 @@ tens of percent), so a single run says nothing about convergence; the ensemble m
 Prints a Markdown table: mean fitness +- standard error per substep count, and the relative change
 of the mean when the substeps double. The default substep count is the smallest N for which every
 gait's mean changes by < 5 % from N to 2N, or by less than two standard errors for chaotic gaits.
+
+``--runs DIR`` takes the best-of-run gaits of the run directories under DIR instead (with their
+own recorded robot): evolution selects whatever its step size over-rewards, so this shows how
+much of an evolved fitness survives a finer step (summary: median fitness per substep count).
 """
 
 from __future__ import annotations
@@ -23,14 +28,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from snakewarp.fitness import fitness
 from snakewarp.gaits import REFERENCE_GAITS
 from snakewarp.physics import simulate
 from snakewarp.snake import SnakeConfig
-
-
-def fitness(com: np.ndarray, snake: SnakeConfig) -> np.ndarray:
-    d = com[:, -1, :2] - com[:, 0, :2]
-    return 100.0 * np.linalg.norm(d, axis=1) / (2.0 * snake.body_length_m)
 
 
 def main() -> None:
@@ -39,14 +40,21 @@ def main() -> None:
     ap.add_argument("--replicas", type=int, default=8)
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--device", default="cpu")
+    ap.add_argument("--runs", type=Path, default=None,
+                    help="best-of-run gaits of the run directories under this one")
     args = ap.parse_args()
     import warp as wp
 
     wp.config.quiet = True
-    names = [n for n in REFERENCE_GAITS if n != "zero"]
     rng = np.random.default_rng(0)
-    base = SnakeConfig(n_steps=args.steps)
-    tables = np.stack([REFERENCE_GAITS[n](base) for n in names])
+    if args.runs is not None:
+        from bench.vs_mujoco import evolved_gaits
+
+        base, names, tables = evolved_gaits(args.runs)
+    else:
+        names = [n for n in REFERENCE_GAITS if n != "zero"]
+        base = SnakeConfig(n_steps=args.steps)
+        tables = np.stack([REFERENCE_GAITS[n](base) for n in names])
     tables = np.repeat(tables, args.replicas, axis=0)
     tables = tables + rng.normal(0.0, 1e-3, tables.shape).astype(np.float32)
     means, sems, secs = {}, {}, {}
@@ -81,6 +89,9 @@ def main() -> None:
     print(
         "| wall s | " + " | ".join(f"{secs[n]:.1f}" for n in subs) + " |" + " |" * (len(subs) - 1)
     )
+    if args.runs is not None:
+        print("\nmedian fitness over the gaits: " + ", ".join(
+            f"{np.median(means[n]):.1f} at {n}" for n in subs))
     passing = [n for n in subs[:-1] if ok[n]]
     print(
         f"\nsmallest substep count whose doubling changes every gait by <5% (or < 2 SE): "

@@ -16,6 +16,7 @@ each engine's shape error against the exact kinematic pose: it checks joints, se
 and self-contact without the chaos of locomotion.
 
     python bench/vs_mujoco.py [--device cpu] [--timestep 0.0001] [--gaits a,b] [--json out.json]
+                              [--substeps N]
 
 ``--runs DIR`` compares evolved gaits instead: the best-of-run genotype of every run directory
 under DIR (a run or a whole experiment), driven by its own recorded settings. Evolution selects
@@ -342,6 +343,8 @@ def main(argv: list[str] | None = None) -> int:
         "--no-spread", action="store_true", help="skip the second MuJoCo run at half the timestep"
     )
     p.add_argument("--no-poses", action="store_true", help="skip the held-pose check")
+    p.add_argument("--substeps", type=int, default=None,
+                   help="snakewarp substeps per control step (default: the robot's own)")
     p.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     args = p.parse_args(argv)
     if args.runs is not None:
@@ -353,6 +356,8 @@ def main(argv: list[str] | None = None) -> int:
             p.error(f"unknown gait(s) {unknown}; valid: {sorted(REFERENCE_GAITS)}")
         snake = SnakeConfig()
         tables = np.stack([REFERENCE_GAITS[n](snake) for n in names])
+    if args.substeps is not None:
+        snake = snake.model_copy(update={"substeps": args.substeps})
     rows, seconds = run(snake, names, tables, args.device, args.timestep, not args.no_spread)
     print(
         f"snakewarp (device {args.device}, {snake.substeps} substeps/control step) vs MuJoCo "

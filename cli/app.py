@@ -77,6 +77,8 @@ def evolve(
     scene: Optional[str] = typer.Option(None, help="flat (default), tunnel, challenging, ..."),
     scene_seed: Optional[int] = typer.Option(None, help="seed of random scene geometry"),
     damage: Optional[int] = typer.Option(None, help="number of dead joints, evenly spread"),
+    fitness_replicas: Optional[int] = typer.Option(
+        None, help="trials per genotype, perturbed by 1 mrad; fitness is their mean (1)"),
     population: Optional[int] = typer.Option(None, help="population size (200)"),
     generations: Optional[int] = typer.Option(None, help="max generations (40)"),
     target: Optional[float] = typer.Option(None, help="stop when best fitness exceeds (100)"),
@@ -98,6 +100,7 @@ def evolve(
         cfg = load_config(config) if config else EvolveConfig()
         cfg = merge(cfg, {"gp.variant": variant, "fitness": fitness, "scene": scene,
                           "scene_seed": scene_seed, "damage": damage,
+                          "fitness_replicas": fitness_replicas,
                           "gp.population_size": population, "gp.max_generations": generations,
                           "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
                           "device": device})
@@ -204,6 +207,8 @@ def experiment(
     from_dir: Optional[Path] = typer.Option(None, "--from",
                                             help="experiment whose best-of-run gaits to adapt"),
     variants: str = typer.Option("lms,canonical", help="comma-separated variants"),
+    fitness_replicas: Optional[int] = typer.Option(
+        None, help="trials per genotype, perturbed by 1 mrad; fitness is their mean (1)"),
     population: Optional[int] = typer.Option(None, help="population size (200)"),
     generations: Optional[int] = typer.Option(None, help="max generations (40)"),
     target: Optional[float] = typer.Option(None, help="success threshold (100)"),
@@ -243,7 +248,7 @@ def experiment(
         base = load_config(config) if config else EvolveConfig()
         overrides = {"gp.population_size": population, "gp.max_generations": generations,
                      "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
-                     "device": device}
+                     "device": device, "fitness_replicas": fitness_replicas}
         if backend == "local":  # a Ray cluster's devices are its workers' to check
             from snakewarp.physics import check_device
 

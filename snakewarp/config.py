@@ -32,6 +32,16 @@ class EvolveConfig(BaseModel):
     scene_seed: int = Field(0, ge=0, description="seed of randomly placed scene geometry")
     fitness: Literal["any", "forward", "tunnel"] = "any"
     damage: int = Field(0, ge=0, description="number of dead joints, evenly spread")
+    fitness_replicas: int = Field(
+        1, ge=1, le=64,
+        description="trials per genotype, all but the first with the desired angles perturbed "
+        "by fitness_noise_rad; the fitness is their mean. 1 is the paper's single trial, at "
+        "which evolution often finds chaotic gaits: a 1 mrad perturbation took more than half "
+        "the fitness of 10 of the 20 best-of-run gaits of Fig. 5 (bench/substeps.py --runs)")
+    fitness_noise_rad: float = Field(
+        1e-3, ge=0, le=0.1,
+        description="standard deviation (rad) of the fixed Gaussian perturbations of the "
+        "replica trials (the same for every genotype; drawn from seed 0)")
     seed: int = Field(0, ge=0, description="seed of the run's numpy Generator")
     device: str = Field("cpu", description="Warp device: cpu, cuda:N, or cuda:N+cpu (the GPU "
                         "and the host's cores together, see snakewarp.physics.simulate)")

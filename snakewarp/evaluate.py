@@ -34,19 +34,24 @@ class SnakeEvaluator:
     """Evaluates whole populations of snake phenotypes in one ``simulate`` call."""
 
     def __init__(self, snake: SnakeConfig, scene: str = "flat", scene_seed: int = 0,
-                 fitness_kind: str = "any", damage: int = 0, device: str = "cpu"):
+                 fitness_kind: str = "any", damage: int = 0, device: str = "cpu",
+                 replicas: int = 1, noise_rad: float = 1e-3):
         self.snake = snake
         self.scene = Scene.by_name(scene, snake, scene_seed)
         self.fitness_kind = fitness_kind
         self.dead_joints = evenly_spread(damage, snake.n_joints) if damage else ()
         self.device = device
+        #: trials per genotype (``EvolveConfig.fitness_replicas``) and their perturbation (rad)
+        self.replicas = replicas
+        self.noise_rad = noise_rad
         #: trials scored 0 because the simulation became implausible (see ``plausible``)
         self.implausible = 0
 
     @classmethod
     def from_config(cls, cfg: EvolveConfig) -> SnakeEvaluator:
         """The evaluator of a run's settings (robot, scene, fitness, damage, device)."""
-        return cls(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device)
+        return cls(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device,
+                   cfg.fitness_replicas, cfg.fitness_noise_rad)
 
     def rollout(self, phenotypes: Sequence[str], record: str = "com") -> Rollout:
         """Simulate the trial of every phenotype; see ``snakewarp.simulate``."""
@@ -54,11 +59,27 @@ class SnakeEvaluator:
         return simulate(angles, snake=self.snake, scene=self.scene, device=self.device,
                         record=record, dead_joints=self.dead_joints)
 
+    def perturbations(self) -> np.ndarray:
+        """float32 [replicas, steps, joints, 2] added to each genotype's desired angles (rad):
+        none for replica 0, Gaussian of ``noise_rad`` for the others, from seed 0."""
+        s = self.snake
+        noise = np.random.default_rng(0).normal(
+            0.0, self.noise_rad, (self.replicas, s.n_steps, s.n_joints, 2)).astype(np.float32)
+        noise[0] = 0.0
+        return noise
+
     def __call__(self, phenotypes: Sequence[str]) -> np.ndarray:
-        """Fitness float64 [len(phenotypes)]; 100 = twice the body length in the trial."""
+        """Fitness float64 [len(phenotypes)]; 100 = twice the body length in the trial (the
+        mean over ``replicas`` perturbed trials, all of them in one launch)."""
         if len(phenotypes) == 0:
             return np.zeros(0)
-        return self.score(self.rollout(phenotypes))
+        if self.replicas == 1:
+            return self.score(self.rollout(phenotypes))
+        angles = angle_table(phenotypes, self.snake)
+        trials = (angles[:, None] + self.perturbations()[None]).reshape(-1, *angles.shape[1:])
+        roll = simulate(trials, snake=self.snake, scene=self.scene, device=self.device,
+                        dead_joints=self.dead_joints)
+        return self.score(roll).reshape(len(phenotypes), self.replicas).mean(axis=1)
 
     def score(self, roll: Rollout) -> np.ndarray:
         """Fitness float64 [pop] of simulated trials; implausible ones score 0."""

@@ -59,6 +59,8 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     phen = lpcsg.phenotype(genotype.tree)
     roll = ev.rollout([phen], record="segments")
     fit = float(ev.score(roll)[0])
+    # what the run scored when it evaluated perturbed replicas of each trial (their mean)
+    ensemble = float(ev([phen])[0]) if cfg.fitness_replicas > 1 else None
     dist = float(displacement(roll.com, cfg.fitness)[0])
     seg, com, boxes = roll.segments[0], roll.com[0], ev.scene.boxes
     s = cfg.snake
@@ -85,6 +87,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         "damage": cfg.damage, "fitness_kind": cfg.fitness, "fitness": fit,
         "displacement_m": dist, "trial_s": s.n_steps * s.dt_control_s,
         "speed_m_s": dist / (s.n_steps * s.dt_control_s),
+        "ensemble_fitness": ensemble, "fitness_replicas": cfg.fitness_replicas,
         "recorded_fitness": genotype.recorded_fitness if same_conditions else None,
         # how physical the trial was: see Rollout and snakewarp/physics/README.md
         "max_penetration_m": float(roll.max_penetration_m[0]),
@@ -97,6 +100,9 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     lines = [f"fitness        {fit:.4f} ({cfg.fitness}; 100 = twice the body length)",
              f"displacement   {dist:.4f} m in {summary['trial_s']:.2f} s "
              f"({summary['speed_m_s']:.3f} m/s)"]
+    if ensemble is not None:
+        lines.append(f"ensemble       {ensemble:.4f} (mean of {cfg.fitness_replicas} trials, all "
+                     f"but this one perturbed by {cfg.fitness_noise_rad:g} rad)")
     if summary["recorded_fitness"] is not None:
         lines.append(f"recorded       {summary['recorded_fitness']:.4f} (by the run)")
     lines.append(f"servo torque   worst {summary['max_torque_ratio']:.2f}x its limit in a substep, "

@@ -54,7 +54,7 @@ def environment(cfg: EvolveConfig) -> dict:
 def evaluator_key(cfg: EvolveConfig) -> tuple:
     """Runs whose keys are equal can share one simulator launch."""
     return (cfg.snake.model_dump_json(), cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage,
-            cfg.device)
+            cfg.device, cfg.fitness_replicas, cfg.fitness_noise_rad)
 
 
 @dataclass

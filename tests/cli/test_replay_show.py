@@ -46,3 +46,23 @@ def test_show_prints_both_formulas(tmp_path, tiny_config):
     r = runner.invoke(app, ["show", str(run)])
     assert r.exit_code == 0, r.output
     assert "horizontal" in r.output and "vertical" in r.output and "fitness" in r.output
+
+
+def test_ensemble_fitness_run_replays_to_its_record(tmp_path, tiny_config):
+    """With --fitness-replicas the run scores the mean of perturbed trials; replay shows that
+    ensemble score (equal to the record) beside the single exact trial it draws."""
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["evolve", "--grammar", str(GRAMMAR), "--config", str(tiny_config),
+                            "--fitness-replicas", "2", "--out", str(out), "--plain",
+                            "--no-replay"])
+    assert r.exit_code == 0, r.output
+    assert json.loads((out / "config.json").read_text())["fitness_replicas"] == 2
+    r = runner.invoke(app, ["replay", str(out), "--no-gif"])
+    assert r.exit_code == 0, r.output
+    rep = json.loads((out / "replay" / "replay.json").read_text())
+    assert rep["fitness_replicas"] == 2
+    assert abs(rep["ensemble_fitness"] - rep["recorded_fitness"]) < 1e-9
+    assert "ensemble" in (out / "replay" / "fitness.txt").read_text()
+    r = runner.invoke(app, ["evolve", "--grammar", str(GRAMMAR), "--config", str(tiny_config),
+                            "--fitness-replicas", "0", "--out", str(tmp_path / "bad")])
+    assert r.exit_code != 0 and "fitness_replicas" in r.output

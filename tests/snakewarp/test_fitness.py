@@ -36,3 +36,26 @@ def test_implausible_trials_score_zero():
     speed = np.array([1.0, MAX_PLAUSIBLE_SPEED_M_S * 2, 1.0], dtype=np.float32)
     r = Rollout(com, None, np.zeros((3, 4)), np.zeros(3), np.zeros(3), speed)
     assert plausible(r).tolist() == [True, False, False]
+
+
+def test_ensemble_fitness_is_the_mean_of_its_perturbed_trials():
+    """fitness_replicas = K scores a genotype by K trials in one launch: the exact one and K - 1
+    whose desired angles carry fixed Gaussian perturbations; the fitness is their mean."""
+    from snakewarp.controller import angle_table
+    from snakewarp.evaluate import SnakeEvaluator
+    from snakewarp.physics import simulate
+
+    s = SnakeConfig(n_steps=20)
+    phen = ["(sin (+ (* time 6.0) segment_id)) ; (cos (+ (* time 6.0) segment_id))",
+            "(sin (* time 9.0)) ; 0.5"]
+    one = SnakeEvaluator(s)
+    ens = SnakeEvaluator(s, replicas=3, noise_rad=0.02)
+    noise = ens.perturbations()
+    assert noise.shape == (3, 20, s.n_joints, 2) and not noise[0].any()
+    assert noise[1:].std() == pytest.approx(0.02, rel=0.1)
+    table = angle_table(phen, s)
+    each = np.stack([fitness(simulate(table + noise[k], s).com, s) for k in range(3)], axis=1)
+    assert np.allclose(ens(phen), each.mean(axis=1))
+    assert np.array_equal(one(phen), each[:, 0])
+    assert np.array_equal(ens(phen), SnakeEvaluator(s, replicas=3, noise_rad=0.02)(phen))
+    assert not np.allclose(each[:, 1], each[:, 0])  # the perturbation reaches the physics
