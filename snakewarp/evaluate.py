@@ -55,7 +55,10 @@ class SnakeEvaluator:
 
     def rollout(self, phenotypes: Sequence[str], record: str = "com") -> Rollout:
         """Simulate the trial of every phenotype; see ``snakewarp.simulate``."""
-        angles = angle_table(phenotypes, self.snake)
+        return self._simulate(angle_table(phenotypes, self.snake), record)
+
+    def _simulate(self, angles: np.ndarray, record: str = "com") -> Rollout:
+        """One launch of angle tables [trials, steps, joints, 2] in this evaluator's setting."""
         return simulate(angles, snake=self.snake, scene=self.scene, device=self.device,
                         record=record, dead_joints=self.dead_joints)
 
@@ -77,9 +80,8 @@ class SnakeEvaluator:
             return self.score(self.rollout(phenotypes))
         angles = angle_table(phenotypes, self.snake)
         trials = (angles[:, None] + self.perturbations()[None]).reshape(-1, *angles.shape[1:])
-        roll = simulate(trials, snake=self.snake, scene=self.scene, device=self.device,
-                        dead_joints=self.dead_joints)
-        return self.score(roll).reshape(len(phenotypes), self.replicas).mean(axis=1)
+        fit = self.score(self._simulate(trials))
+        return fit.reshape(len(phenotypes), self.replicas).mean(axis=1)
 
     def score(self, roll: Rollout) -> np.ndarray:
         """Fitness float64 [pop] of simulated trials; implausible ones score 0."""
