@@ -34,9 +34,9 @@ class TimedEvaluator:
     def __init__(self, inner):
         self.inner, self.seconds, self.calls, self.phenotypes = inner, 0.0, 0, []
 
-    def __call__(self, phenotypes):
+    def __call__(self, phenotypes, generations=None):
         t0 = time.perf_counter()
-        out = self.inner(phenotypes)
+        out = self.inner(phenotypes, generations)
         self.seconds += time.perf_counter() - t0
         self.calls += 1
         self.phenotypes.extend(phenotypes[: max(0, 64 - len(self.phenotypes))])

@@ -69,6 +69,12 @@ def _finish(run, replay: bool) -> None:
         typer.echo(f"replay written to {out}")
 
 
+def _resampling(on: bool) -> dict:
+    """Config overrides of --fitness-resample: fresh perturbations need every genotype
+    re-evaluated each generation, so the fitness cache goes off with it."""
+    return {"fitness_resample": True, "gp.cache_fitness": False} if on else {}
+
+
 @app.command()
 def evolve(
     grammar: Path = typer.Option(Path("grammars/snake.bnf"), help="BNF grammar file"),
@@ -79,6 +85,8 @@ def evolve(
     damage: Optional[int] = typer.Option(None, help="number of dead joints, evenly spread"),
     fitness_replicas: Optional[int] = typer.Option(
         None, help="trials per genotype, perturbed by 1 mrad; fitness is their mean (1)"),
+    fitness_resample: bool = typer.Option(
+        False, help="new perturbations every generation (re-evaluates the whole population)"),
     population: Optional[int] = typer.Option(None, help="population size (200)"),
     generations: Optional[int] = typer.Option(None, help="max generations (40)"),
     target: Optional[float] = typer.Option(None, help="stop when best fitness exceeds (100)"),
@@ -101,6 +109,7 @@ def evolve(
         cfg = merge(cfg, {"gp.variant": variant, "fitness": fitness, "scene": scene,
                           "scene_seed": scene_seed, "damage": damage,
                           "fitness_replicas": fitness_replicas,
+                          **_resampling(fitness_resample),
                           "gp.population_size": population, "gp.max_generations": generations,
                           "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
                           "device": device})
@@ -209,6 +218,8 @@ def experiment(
     variants: str = typer.Option("lms,canonical", help="comma-separated variants"),
     fitness_replicas: Optional[int] = typer.Option(
         None, help="trials per genotype, perturbed by 1 mrad; fitness is their mean (1)"),
+    fitness_resample: bool = typer.Option(
+        False, help="new perturbations every generation (re-evaluates the whole population)"),
     population: Optional[int] = typer.Option(None, help="population size (200)"),
     generations: Optional[int] = typer.Option(None, help="max generations (40)"),
     target: Optional[float] = typer.Option(None, help="success threshold (100)"),
@@ -248,7 +259,8 @@ def experiment(
         base = load_config(config) if config else EvolveConfig()
         overrides = {"gp.population_size": population, "gp.max_generations": generations,
                      "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
-                     "device": device, "fitness_replicas": fitness_replicas}
+                     "device": device, "fitness_replicas": fitness_replicas,
+                     **_resampling(fitness_resample)}
         if backend == "local":  # a Ray cluster's devices are its workers' to check
             from snakewarp.physics import check_device
 

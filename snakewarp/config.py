@@ -40,8 +40,13 @@ class EvolveConfig(BaseModel):
         "the fitness of 10 of the 20 best-of-run gaits of Fig. 5 (bench/substeps.py --runs)")
     fitness_noise_rad: float = Field(
         1e-3, ge=0, le=0.1,
-        description="standard deviation (rad) of the fixed Gaussian perturbations of the "
-        "replica trials (the same for every genotype; drawn from seed 0)")
+        description="standard deviation (rad) of the Gaussian perturbations of the replica "
+        "trials (the same for every genotype of a generation)")
+    fitness_resample: bool = Field(
+        False,
+        description="draw the replicas' perturbations anew each generation (seeded by the "
+        "generation number) instead of once, so that evolution cannot fit them; every "
+        "generation then re-evaluates the whole population (needs gp.cache_fitness false)")
     seed: int = Field(0, ge=0, description="seed of the run's numpy Generator")
     device: str = Field("cpu", description="Warp device: cpu, cuda:N, or cuda:N+cpu (the GPU "
                         "and the host's cores together, see snakewarp.physics.simulate)")
@@ -66,6 +71,15 @@ class EvolveConfig(BaseModel):
     def _damage_fits(self) -> EvolveConfig:
         if self.damage > self.snake.n_joints:
             raise ValueError(f"damage {self.damage} exceeds the {self.snake.n_joints} joints")
+        return self
+
+    @model_validator(mode="after")
+    def _resampling_is_consistent(self) -> EvolveConfig:
+        if self.fitness_resample and self.fitness_replicas == 1:
+            raise ValueError("fitness_resample needs fitness_replicas > 1")
+        if self.fitness_resample and self.gp.cache_fitness:
+            raise ValueError("fitness_resample needs gp.cache_fitness false: a cached fitness "
+                             "would keep the score of an earlier generation's perturbations")
         return self
 
 

@@ -35,7 +35,7 @@ class SnakeEvaluator:
 
     def __init__(self, snake: SnakeConfig, scene: str = "flat", scene_seed: int = 0,
                  fitness_kind: str = "any", damage: int = 0, device: str = "cpu",
-                 replicas: int = 1, noise_rad: float = 1e-3):
+                 replicas: int = 1, noise_rad: float = 1e-3, resample: bool = False):
         self.snake = snake
         self.scene = Scene.by_name(scene, snake, scene_seed)
         self.fitness_kind = fitness_kind
@@ -44,6 +44,8 @@ class SnakeEvaluator:
         #: trials per genotype (``EvolveConfig.fitness_replicas``) and their perturbation (rad)
         self.replicas = replicas
         self.noise_rad = noise_rad
+        #: perturbations drawn anew for each generation (``EvolveConfig.fitness_resample``)
+        self.resample = resample
         #: trials scored 0 because the simulation became implausible (see ``plausible``)
         self.implausible = 0
 
@@ -51,7 +53,7 @@ class SnakeEvaluator:
     def from_config(cls, cfg: EvolveConfig) -> SnakeEvaluator:
         """The evaluator of a run's settings (robot, scene, fitness, damage, device)."""
         return cls(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device,
-                   cfg.fitness_replicas, cfg.fitness_noise_rad)
+                   cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample)
 
     def rollout(self, phenotypes: Sequence[str], record: str = "com") -> Rollout:
         """Simulate the trial of every phenotype; see ``snakewarp.simulate``."""
@@ -62,25 +64,33 @@ class SnakeEvaluator:
         return simulate(angles, snake=self.snake, scene=self.scene, device=self.device,
                         record=record, dead_joints=self.dead_joints)
 
-    def perturbations(self) -> np.ndarray:
+    def perturbations(self, generation: int = 0) -> np.ndarray:
         """float32 [replicas, steps, joints, 2] added to each genotype's desired angles (rad):
-        none for replica 0, Gaussian of ``noise_rad`` for the others, from seed 0."""
+        none for replica 0, Gaussian of ``noise_rad`` for the others, from seed 0 (with
+        ``resample``: from the seed (0, generation))."""
         s = self.snake
-        noise = np.random.default_rng(0).normal(
-            0.0, self.noise_rad, (self.replicas, s.n_steps, s.n_joints, 2)).astype(np.float32)
+        rng = np.random.default_rng((0, generation) if self.resample else 0)
+        noise = rng.normal(0.0, self.noise_rad,
+                           (self.replicas, s.n_steps, s.n_joints, 2)).astype(np.float32)
         noise[0] = 0.0
         return noise
 
-    def __call__(self, phenotypes: Sequence[str]) -> np.ndarray:
+    def __call__(self, phenotypes: Sequence[str],
+                 generations: Sequence[int] | None = None) -> np.ndarray:
         """Fitness float64 [len(phenotypes)]; 100 = twice the body length in the trial (the
-        mean over ``replicas`` perturbed trials, all of them in one launch)."""
+        mean over ``replicas`` perturbed trials, all of them in one launch). ``generations``
+        [len(phenotypes)]: the generation each phenotype is evaluated for (default 0), which
+        picks its perturbations when they are resampled."""
         if len(phenotypes) == 0:
             return np.zeros(0)
         if self.replicas == 1:
             return self.score(self.rollout(phenotypes))
         angles = angle_table(phenotypes, self.snake)
-        trials = (angles[:, None] + self.perturbations()[None]).reshape(-1, *angles.shape[1:])
-        fit = self.score(self._simulate(trials))
+        gens = [0] * len(phenotypes) if generations is None or not self.resample \
+            else [int(g) for g in generations]
+        noise = {g: self.perturbations(g) for g in sorted(set(gens))}
+        trials = (angles[:, None] + np.stack([noise[g] for g in gens]))
+        fit = self.score(self._simulate(trials.reshape(-1, *angles.shape[1:])))
         return fit.reshape(len(phenotypes), self.replicas).mean(axis=1)
 
     def score(self, roll: Rollout) -> np.ndarray:

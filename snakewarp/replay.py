@@ -101,8 +101,10 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
              f"displacement   {dist:.4f} m in {summary['trial_s']:.2f} s "
              f"({summary['speed_m_s']:.3f} m/s)"]
     if ensemble is not None:
+        drawn = ("as in generation 0; the run drew new ones every generation"
+                 if cfg.fitness_resample else "as the run did")
         lines.append(f"ensemble       {ensemble:.4f} (mean of {cfg.fitness_replicas} trials, all "
-                     f"but this one perturbed by {cfg.fitness_noise_rad:g} rad)")
+                     f"but this one perturbed by {cfg.fitness_noise_rad:g} rad, {drawn})")
     if summary["recorded_fitness"] is not None:
         lines.append(f"recorded       {summary['recorded_fitness']:.4f} (by the run)")
     lines.append(f"servo torque   worst {summary['max_torque_ratio']:.2f}x its limit in a substep, "

@@ -54,7 +54,7 @@ def environment(cfg: EvolveConfig) -> dict:
 def evaluator_key(cfg: EvolveConfig) -> tuple:
     """Runs whose keys are equal can share one simulator launch."""
     return (cfg.snake.model_dump_json(), cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage,
-            cfg.device, cfg.fitness_replicas, cfg.fitness_noise_rad)
+            cfg.device, cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample)
 
 
 @dataclass
@@ -160,17 +160,19 @@ def _record(run: Run, stats: lpcsg.GenerationStats, n_evaluated: int, seconds: f
     return rec
 
 
-def _evaluate(jobs: list[tuple[int, SnakeEvaluator, list[str]]]) -> list[np.ndarray]:
-    """Fitness of each (worker, evaluator, phenotypes) job; the jobs of different workers run
-    concurrently (one host thread per worker), those of one worker one after the other."""
+def _evaluate(jobs: list[tuple[int, SnakeEvaluator, list[str], list[int]]]) -> list[np.ndarray]:
+    """Fitness of each (worker, evaluator, phenotypes, their runs' generations) job; the jobs of
+    different workers run concurrently (one host thread per worker), those of one worker one
+    after the other."""
     by_worker: dict[int, list[int]] = {}
-    for i, (worker, _, _) in enumerate(jobs):
-        by_worker.setdefault(worker, []).append(i)
+    for i, job in enumerate(jobs):
+        by_worker.setdefault(job[0], []).append(i)
     out: list[np.ndarray] = [np.zeros(0)] * len(jobs)
 
     def work(indices: list[int]) -> None:
         for i in indices:
-            out[i] = jobs[i][1](jobs[i][2])
+            _, evaluator, phenotypes, generations = jobs[i]
+            out[i] = evaluator(phenotypes, generations)
 
     if len(by_worker) <= 1:
         for indices in by_worker.values():
@@ -201,7 +203,8 @@ def advance(runs: Sequence[Run], evaluators: dict[tuple, SnakeEvaluator],
         asked = [run.engine.ask(run.state) for run in group]
         asked_by_group.append(asked)
         jobs.append((worker, evaluators[key],
-                     [lpcsg.phenotype(t) for trees in asked for t in trees]))
+                     [lpcsg.phenotype(t) for trees in asked for t in trees],
+                     [run.state.generation for run, trees in zip(group, asked) for _ in trees]))
     results = _evaluate(jobs)
     for group, asked, fit in zip(groups.values(), asked_by_group, results):
         offsets = np.cumsum([0] + [len(a) for a in asked])

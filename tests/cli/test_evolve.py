@@ -3,6 +3,7 @@ import signal
 import subprocess
 import time
 
+import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -88,14 +89,16 @@ def test_missing_grammar_is_named(tmp_path, tiny_config):
     assert r.exit_code == 2 and "nope.bnf" in r.output
 
 
-def test_killed_run_resumes_to_the_identical_result(tmp_path, tiny_config):
+@pytest.mark.parametrize("extra", [(), ("--fitness-replicas", "2", "--fitness-resample")],
+                         ids=["single-trial", "resampled-ensemble"])
+def test_killed_run_resumes_to_the_identical_result(tmp_path, tiny_config, extra):
     ref = tmp_path / "ref"
     assert _evolve(ref, tiny_config, "--no-replay", "--generations", "6",
-                   "--target", "1e9").exit_code == 0
+                   "--target", "1e9", *extra).exit_code == 0
     out = tmp_path / "killed"
     cmd = snakewarp_cmd("evolve", "--grammar", str(GRAMMAR), "--config", str(tiny_config),
                         "--out", str(out), "--plain", "--no-replay", "--generations", "6",
-                        "--target", "1e9")
+                        "--target", "1e9", *extra)
     proc = subprocess.Popen(cmd, env=subprocess_env(), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 240

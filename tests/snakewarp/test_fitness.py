@@ -59,3 +59,35 @@ def test_ensemble_fitness_is_the_mean_of_its_perturbed_trials():
     assert np.array_equal(one(phen), each[:, 0])
     assert np.array_equal(ens(phen), SnakeEvaluator(s, replicas=3, noise_rad=0.02)(phen))
     assert not np.allclose(each[:, 1], each[:, 0])  # the perturbation reaches the physics
+
+
+def test_resampled_perturbations_depend_on_the_generation_only():
+    """fitness_resample draws each generation's perturbations from its number: the same
+    generation always gets the same ones (a resumed run repeats), another gets others."""
+    from snakewarp.evaluate import SnakeEvaluator
+
+    s = SnakeConfig(n_steps=20)
+    ev = SnakeEvaluator(s, replicas=3, noise_rad=0.01, resample=True)
+    assert np.array_equal(ev.perturbations(4), ev.perturbations(4))
+    assert not np.allclose(ev.perturbations(4), ev.perturbations(5))
+    assert not ev.perturbations(5)[0].any()
+    phen = ["(sin (+ (* time 6.0) segment_id)) ; (cos (+ (* time 6.0) segment_id))"] * 2
+    f = ev(phen, [4, 5])
+    assert f[0] == ev(phen[:1], [4])[0] and f[1] == ev(phen[:1], [5])[0]
+    assert f[0] != f[1]
+    fixed = SnakeEvaluator(s, replicas=3, noise_rad=0.01)
+    assert np.array_equal(fixed(phen, [4, 5]), fixed(phen))  # without resampling: generation 0
+
+
+@pytest.mark.parametrize(("fields", "message"), [
+    ({"fitness_resample": True, "fitness_replicas": 4}, "cache_fitness"),
+    ({"fitness_resample": True, "gp": {"cache_fitness": False}}, "fitness_replicas > 1"),
+])
+def test_resampling_needs_replicas_and_no_fitness_cache(fields, message):
+    from snakewarp.config import ConfigError, validate_config
+
+    with pytest.raises(ConfigError, match=message):
+        validate_config(fields)
+    ok = validate_config({"fitness_resample": True, "fitness_replicas": 4,
+                          "gp": {"cache_fitness": False}})
+    assert ok.fitness_resample
