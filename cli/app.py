@@ -80,7 +80,9 @@ def evolve(
     grammar: Path = typer.Option(Path("grammars/snake.bnf"), help="BNF grammar file"),
     variant: Optional[str] = typer.Option(None, help="lms (default) or canonical"),
     fitness: Optional[str] = typer.Option(None, help="any (default), forward or tunnel"),
-    scene: Optional[str] = typer.Option(None, help="flat (default), tunnel, challenging, ..."),
+    scene: Optional[str] = typer.Option(
+        None, help="flat (default), tunnel, challenging, pile, pen, or a scene file (YAML: "
+                   "boxes: [{min: [x, y, z], max: [x, y, z]}, ...] in m)"),
     scene_seed: Optional[int] = typer.Option(None, help="seed of random scene geometry"),
     damage: Optional[int] = typer.Option(None, help="number of dead joints, evenly spread"),
     fitness_replicas: Optional[int] = typer.Option(
@@ -101,12 +103,12 @@ def evolve(
 ) -> None:
     """Run one evolution with the paper's defaults (Table 1), checkpointing every generation."""
     try:
-        from snakewarp.config import EvolveConfig, load_config, merge
+        from snakewarp.config import EvolveConfig, load_config, merge, scene_overrides
         from snakewarp.physics import check_device
         from snakewarp.runner import start_run
 
         cfg = load_config(config) if config else EvolveConfig()
-        cfg = merge(cfg, {"gp.variant": variant, "fitness": fitness, "scene": scene,
+        cfg = merge(cfg, {"gp.variant": variant, "fitness": fitness, **scene_overrides(scene),
                           "scene_seed": scene_seed, "damage": damage,
                           "fitness_replicas": fitness_replicas,
                           **_resampling(fitness_resample),
@@ -164,7 +166,8 @@ def resume(
 @app.command("replay")
 def replay_cmd(
     source: Path = typer.Argument(..., help="run directory or genotype XML file"),
-    scene: Optional[str] = typer.Option(None, help="replay in another scene"),
+    scene: Optional[str] = typer.Option(None, help="replay in another scene (a name or a "
+                                                   "scene file)"),
     damage: Optional[int] = typer.Option(None, help="replay with N dead joints"),
     grammar: Path = typer.Option(Path("grammars/snake.bnf"), help="grammar of an XML genotype"),
     out: Optional[Path] = typer.Option(None, help="output folder (RUN_DIR/replay or ./replay)"),

@@ -21,6 +21,32 @@ class ConfigError(ValueError):
     """A configuration file or value that cannot be used; the message names file and field."""
 
 
+#: the ``scene`` of a run whose boxes are given in ``scene_boxes`` (a scene file, see ``load_scene``)
+CUSTOM_SCENE = "custom"
+#: most boxes a custom scene may have (every substep tests each sphere against each box whose
+#: bounds overlap the snake's)
+MAX_SCENE_BOXES = 1024
+
+
+class SceneBox(BaseModel):
+    """One axis-aligned box of a custom scene: min and max corners (x, y, z) in metres. The
+    snake starts straight along x with its centre of mass at the origin, on the ground z = 0."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    min: tuple[float, float, float]
+    max: tuple[float, float, float]
+
+    @model_validator(mode="after")
+    def _a_real_box(self) -> SceneBox:
+        for lo, hi, axis in zip(self.min, self.max, "xyz"):
+            if not (abs(lo) <= 1e4 and abs(hi) <= 1e4):
+                raise ValueError(f"{axis} corners must be finite and within 10 km, got {lo}, {hi}")
+            if hi < lo:
+                raise ValueError(f"max {axis} {hi} is below min {axis} {lo}")
+        return self
+
+
 class EvolveConfig(BaseModel):
     """Everything that determines one run (with the seed, it reproduces the run on CPU)."""
 
@@ -28,8 +54,13 @@ class EvolveConfig(BaseModel):
 
     gp: GPConfig = Field(default_factory=GPConfig)
     snake: SnakeConfig = Field(default_factory=SnakeConfig)
-    scene: str = Field("flat", description="scene name, see snakewarp.scene.SCENES")
+    scene: str = Field("flat", description="scene name, see snakewarp.scene.SCENES, or "
+                       "'custom' for the boxes of scene_boxes")
     scene_seed: int = Field(0, ge=0, description="seed of randomly placed scene geometry")
+    scene_boxes: list[SceneBox] = Field(
+        default_factory=list, max_length=MAX_SCENE_BOXES,
+        description="the boxes of a custom scene (scene: custom); a scene file given to "
+        "--scene is copied here, so the run keeps its geometry")
     fitness: Literal["any", "forward", "tunnel"] = "any"
     damage: int = Field(0, ge=0, description="number of dead joints, evenly spread")
     fitness_replicas: int = Field(
@@ -54,8 +85,9 @@ class EvolveConfig(BaseModel):
     @field_validator("scene")
     @classmethod
     def _known_scene(cls, v: str) -> str:
-        if v not in SCENES:
-            raise ValueError(f"unknown scene {v!r}; valid: {', '.join(SCENES)}")
+        if v not in (*SCENES, CUSTOM_SCENE):
+            raise ValueError(f"unknown scene {v!r}; valid: {', '.join(SCENES)}, "
+                             f"{CUSTOM_SCENE} (with scene_boxes) or a scene file")
         return v
 
     @field_validator("device")
@@ -71,6 +103,15 @@ class EvolveConfig(BaseModel):
     def _damage_fits(self) -> EvolveConfig:
         if self.damage > self.snake.n_joints:
             raise ValueError(f"damage {self.damage} exceeds the {self.snake.n_joints} joints")
+        return self
+
+    @model_validator(mode="after")
+    def _boxes_only_for_custom(self) -> EvolveConfig:
+        if self.scene == CUSTOM_SCENE and not self.scene_boxes:
+            raise ValueError("scene custom needs at least one box in scene_boxes")
+        if self.scene != CUSTOM_SCENE and self.scene_boxes:
+            raise ValueError(f"scene_boxes are only used with scene {CUSTOM_SCENE}, "
+                             f"not with the built-in scene {self.scene!r}")
         return self
 
     @model_validator(mode="after")
@@ -101,9 +142,9 @@ def validate_config(data: dict, source: str = "<config>") -> EvolveConfig:
         raise ConfigError(f"{source}: {_describe(e)}") from None
 
 
-def load_config(path: str | Path) -> EvolveConfig:
-    """Read a YAML (or JSON) config file with a safe loader."""
-    path = Path(path)
+def _read_yaml(path: Path):
+    """The document of a YAML (or JSON) file, read with a safe loader; ConfigError names the
+    file (and the line and column of a syntax error)."""
     try:
         raw = path.read_bytes()  # PyYAML detects UTF-8/UTF-16 and rejects undecodable bytes
     except OSError as e:
@@ -119,7 +160,47 @@ def load_config(path: str | Path) -> EvolveConfig:
     except (ValueError, TypeError, KeyError, IndexError, AttributeError) as e:
         # PyYAML's constructors fail this way on explicit tags with bad values (!!int x)
         raise ConfigError(f"{path}: not valid YAML ({type(e).__name__}: {e})") from None
+    return data
+
+
+def load_config(path: str | Path) -> EvolveConfig:
+    """Read a YAML (or JSON) config file with a safe loader."""
+    path = Path(path)
+    data = _read_yaml(path)
     return validate_config({} if data is None else data, str(path))
+
+
+class SceneFile(BaseModel):
+    """A scene file: ``boxes``, a list of ``{min: [x, y, z], max: [x, y, z]}`` in metres."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    boxes: list[SceneBox] = Field(min_length=1, max_length=MAX_SCENE_BOXES)
+
+
+def load_scene(path: str | Path) -> list[SceneBox]:
+    """The boxes of a scene file (YAML or JSON, see ``SceneFile``); ConfigError names the file
+    and the bad field (``boxes.2.max``)."""
+    path = Path(path)
+    data = _read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: a scene file is a mapping with a list of boxes, got "
+                          f"{type(data).__name__}")
+    try:
+        return SceneFile.model_validate(data).boxes
+    except ValidationError as e:
+        raise ConfigError(f"{path}: {_describe(e)}") from None
+
+
+def scene_overrides(scene: str | None) -> dict:
+    """Config overrides of a ``--scene`` value: a built-in scene's name, or the path of a scene
+    file (``*.yaml``, ``*.yml``, ``*.json``), whose boxes become a custom scene."""
+    if scene is None:
+        return {}
+    if scene.endswith((".yaml", ".yml", ".json")) or Path(scene).is_file():
+        boxes = load_scene(scene)
+        return {"scene": CUSTOM_SCENE, "scene_boxes": [b.model_dump() for b in boxes]}
+    return {"scene": scene, "scene_boxes": []}
 
 
 def merge(cfg: EvolveConfig, overrides: dict) -> EvolveConfig:

@@ -33,11 +33,11 @@ def plausible(rollout: Rollout) -> np.ndarray:
 class SnakeEvaluator:
     """Evaluates whole populations of snake phenotypes in one ``simulate`` call."""
 
-    def __init__(self, snake: SnakeConfig, scene: str = "flat", scene_seed: int = 0,
+    def __init__(self, snake: SnakeConfig, scene: str | Scene = "flat", scene_seed: int = 0,
                  fitness_kind: str = "any", damage: int = 0, device: str = "cpu",
                  replicas: int = 1, noise_rad: float = 1e-3, resample: bool = False):
         self.snake = snake
-        self.scene = Scene.by_name(scene, snake, scene_seed)
+        self.scene = scene if isinstance(scene, Scene) else Scene.by_name(scene, snake, scene_seed)
         self.fitness_kind = fitness_kind
         self.dead_joints = evenly_spread(damage, snake.n_joints) if damage else ()
         self.device = device
@@ -52,7 +52,10 @@ class SnakeEvaluator:
     @classmethod
     def from_config(cls, cfg: EvolveConfig) -> SnakeEvaluator:
         """The evaluator of a run's settings (robot, scene, fitness, damage, device)."""
-        return cls(cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device,
+        scene = cfg.scene
+        if cfg.scene_boxes:  # a custom scene
+            scene = Scene(cfg.scene, np.array([[b.min, b.max] for b in cfg.scene_boxes]))
+        return cls(cfg.snake, scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device,
                    cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample)
 
     def rollout(self, phenotypes: Sequence[str], record: str = "com") -> Rollout:

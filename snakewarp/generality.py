@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 import lpcsg
-from snakewarp.config import merge, validate_config
+from snakewarp.config import merge, scene_overrides, validate_config
 from snakewarp.evaluate import SnakeEvaluator
 from snakewarp.experiment import best_of_runs
 from snakewarp.replay import Genotype, replay
@@ -40,7 +40,7 @@ def evaluate_generality(adapted_dir: str | Path, out_dir: str | Path,
     out.mkdir(parents=True, exist_ok=True)
     result: dict = {"adapted": str(adapted_dir), "scenes": {}}
     for scene in scenes:
-        scfg = merge(cfg, {"scene": scene})
+        scfg = merge(cfg, scene_overrides(scene))
         ev = SnakeEvaluator.from_config(scfg)
         result["scenes"][scene] = {}
         for name, xmls in sets.items():

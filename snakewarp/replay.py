@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import lpcsg
-from snakewarp.config import EvolveConfig, merge, validate_config
+from snakewarp.config import EvolveConfig, merge, scene_overrides, validate_config
 from snakewarp.evaluate import SnakeEvaluator
 from snakewarp.fitness import displacement
 from snakewarp.rundir import atomic_write, read_json
@@ -46,13 +46,14 @@ def load_genotype(source: str | Path, grammar: str | Path = "grammars/snake.bnf"
 
 def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
            damage: int | None = None, usd: bool = False, gif: bool = True) -> dict:
-    """Simulate ``genotype`` (optionally in another scene or with damage) and write the outputs.
+    """Simulate ``genotype`` (optionally in another scene, a built-in's name or a scene file,
+    or with damage) and write the outputs.
 
     Returns the summary also written to ``out_dir/replay.json`` (fitness, displacement, files).
     """
     from snakewarp import render
 
-    cfg = merge(genotype.cfg, {"scene": scene, "damage": damage})
+    cfg = merge(genotype.cfg, {**scene_overrides(scene), "damage": damage})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ev = SnakeEvaluator.from_config(cfg)
@@ -81,7 +82,8 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
 
         files["usd"] = str(write_usd(seg, s.radius_m, s.dt_control_s,
                                      boxes if len(boxes) else None, out / "gait.usda"))
-    same_conditions = scene in (None, genotype.cfg.scene) and damage in (None, genotype.cfg.damage)
+    same_conditions = ((cfg.scene, cfg.scene_boxes, cfg.damage)
+                       == (genotype.cfg.scene, genotype.cfg.scene_boxes, genotype.cfg.damage))
     summary = {
         "source": str(genotype.source), "phenotype": phen, "scene": cfg.scene,
         "damage": cfg.damage, "fitness_kind": cfg.fitness, "fitness": fit,

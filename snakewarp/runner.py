@@ -53,7 +53,8 @@ def environment(cfg: EvolveConfig) -> dict:
 
 def evaluator_key(cfg: EvolveConfig) -> tuple:
     """Runs whose keys are equal can share one simulator launch."""
-    return (cfg.snake.model_dump_json(), cfg.scene, cfg.scene_seed, cfg.fitness, cfg.damage,
+    return (cfg.snake.model_dump_json(), cfg.scene, cfg.scene_seed,
+            tuple((b.min, b.max) for b in cfg.scene_boxes), cfg.fitness, cfg.damage,
             cfg.device, cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample)
 
 

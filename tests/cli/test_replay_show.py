@@ -66,3 +66,48 @@ def test_ensemble_fitness_run_replays_to_its_record(tmp_path, tiny_config):
     r = runner.invoke(app, ["evolve", "--grammar", str(GRAMMAR), "--config", str(tiny_config),
                             "--fitness-replicas", "0", "--out", str(tmp_path / "bad")])
     assert r.exit_code != 0 and "fitness_replicas" in r.output
+
+
+def test_evolve_and_replay_in_a_scene_file(tmp_path, tiny_config):
+    """A user's scene file: the run keeps its boxes (the file may go), replays to its record,
+    and the same boxes as the built-in tunnel score exactly what the tunnel scores."""
+    import numpy as np
+    import yaml
+
+    from snakewarp.config import EvolveConfig, merge
+    from snakewarp.evaluate import SnakeEvaluator
+    from snakewarp.scene import Scene
+    from snakewarp.snake import SnakeConfig
+
+    tunnel = Scene.tunnel(SnakeConfig()).boxes.astype(float)
+    scene = tmp_path / "my tunnel.yaml"
+    scene.write_text(yaml.safe_dump(
+        {"boxes": [{"min": b[0].tolist(), "max": b[1].tolist()} for b in tunnel]}))
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["evolve", "--grammar", str(GRAMMAR), "--config", str(tiny_config),
+                            "--out", str(out), "--plain", "--no-replay", "--scene", str(scene),
+                            "--fitness", "tunnel"])
+    assert r.exit_code == 0, r.output
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["scene"] == "custom" and len(cfg["scene_boxes"]) == 2
+    scene.unlink()
+    r = runner.invoke(app, ["replay", str(out), "--no-gif"])
+    assert r.exit_code == 0, r.output
+    rep = json.loads((out / "replay" / "replay.json").read_text())
+    assert rep["scene"] == "custom" and rep["fitness"] == rep["recorded_fitness"]
+    custom = merge(EvolveConfig(), {"scene": "custom", "scene_boxes": cfg["scene_boxes"],
+                                    "fitness": "tunnel", "snake.n_steps": 20})
+    phen = [rep["phenotype"], "(sin (- (* time 6.2832) segment_id)) ; (cos (* time 6.2832))"]
+    same = SnakeEvaluator.from_config(merge(custom, {"scene": "tunnel", "scene_boxes": []}))
+    assert np.array_equal(SnakeEvaluator.from_config(custom)(phen), same(phen))
+    flat = SnakeEvaluator.from_config(merge(custom, {"scene": "flat", "scene_boxes": []}))
+    assert not np.array_equal(flat(phen), same(phen))  # the walls matter to these gaits
+
+
+def test_bad_scene_file_stops_evolve_naming_it(tmp_path, tiny_config):
+    scene = tmp_path / "arena.yaml"
+    scene.write_text("boxes:\n  - {min: [0, 0, 0], max: [1, 1]}\n")
+    r = runner.invoke(app, ["evolve", "--grammar", str(GRAMMAR), "--config", str(tiny_config),
+                            "--out", str(tmp_path / "run"), "--plain", "--scene", str(scene)])
+    assert r.exit_code == 2 and "arena.yaml: boxes.0.max" in r.output
+    assert not (tmp_path / "run").exists()

@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 
 from snakewarp.config import ConfigError, EvolveConfig, load_config, merge
@@ -55,3 +56,60 @@ def test_devices_accepted(device):
 def test_unknown_device_is_refused_with_the_forms_named(device):
     with pytest.raises(ValueError, match="cuda:N\\+cpu"):
         EvolveConfig(device=device)
+
+
+WALL = "boxes:\n  - {min: [0.5, -1, 0], max: [0.6, 1, 0.1]}\n"
+
+
+def test_scene_file_becomes_a_custom_scene_kept_in_the_config(tmp_path):
+    from snakewarp.config import scene_overrides
+    from snakewarp.evaluate import SnakeEvaluator
+
+    p = tmp_path / "wall.yaml"
+    p.write_text(WALL)
+    c = merge(EvolveConfig(), scene_overrides(str(p)))
+    assert c.scene == "custom" and len(c.scene_boxes) == 1
+    # the resolved config carries the geometry, so the run does not depend on the file
+    again = EvolveConfig.model_validate_json(c.model_dump_json())
+    box = SnakeEvaluator.from_config(again).scene.boxes
+    assert box == pytest.approx(np.array([[[0.5, -1.0, 0.0], [0.6, 1.0, 0.1]]]))
+    # back to a built-in scene: the boxes go
+    assert merge(c, scene_overrides("tunnel")).scene_boxes == []
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("boxes:\n  - {min: [0, 0, 0], max: [1, -1, 1]}\n",
+         r"wall.yaml: boxes.0: Value error, max y -1.0 is below min y 0.0"),
+        ("boxes:\n  - {min: [0, 0, 0], max: [1, 1]}\n", r"wall.yaml: boxes.0.max"),
+        ("boxes:\n  - {min: [0, 0, 0], max: [1, 1, .nan]}\n", r"boxes.0: .*finite"),
+        ("boxes:\n  - {min: [0, 0, 0], max: [1, 1, 1], colour: red}\n", r"boxes.0.colour"),
+        ("boxes: []\n", r"wall.yaml: boxes: List should have at least 1 item"),
+        ("walls: 3\n", r"wall.yaml: boxes: Field required; walls"),
+        ("boxes: [unclosed\n", r"wall.yaml:\d+:\d+: not valid YAML"),
+        ("- 1\n", r"wall.yaml: a scene file is a mapping"),
+    ],
+    ids=["inverted-box", "short-corner", "nan", "unknown-field", "empty", "no-boxes",
+         "bad-yaml", "not-a-mapping"],
+)
+def test_bad_scene_file_is_refused_with_its_place_named(tmp_path, text, message):
+    from snakewarp.config import scene_overrides
+
+    p = tmp_path / "wall.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        scene_overrides(str(p))
+
+
+def test_missing_scene_file_and_inconsistent_custom_scene_are_refused(tmp_path):
+    from snakewarp.config import scene_overrides
+
+    with pytest.raises(ConfigError, match="nowhere.yaml: cannot read"):
+        scene_overrides(str(tmp_path / "nowhere.yaml"))
+    with pytest.raises(ConfigError, match="scene custom needs at least one box"):
+        merge(EvolveConfig(), {"scene": "custom"})
+    with pytest.raises(ConfigError, match="only used with scene custom"):
+        merge(EvolveConfig(), {"scene_boxes": [{"min": [0, 0, 0], "max": [1, 1, 1]}]})
+    with pytest.raises(ConfigError, match="unknown scene 'moon'.*scene file"):
+        merge(EvolveConfig(), scene_overrides("moon"))
