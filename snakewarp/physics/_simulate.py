@@ -65,6 +65,14 @@ def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
     else:
         free = dev.free_memory
     need = pop * bytes_per_snake
+    if need > 0.9 * free and not dev.is_cpu and wp.is_mempool_enabled(dev):
+        # arrays of earlier launches, once freed, stay reserved by Warp's memory pool and do
+        # not count as free: hand them back to the driver (at the next synchronisation) first
+        keep = wp.get_mempool_release_threshold(dev)
+        wp.set_mempool_release_threshold(dev, 0)
+        wp.synchronize_device(dev)
+        wp.set_mempool_release_threshold(dev, keep)
+        free = dev.free_memory
     if need > 0.9 * free:
         raise MemoryError(
             f"simulate: {pop} snakes need {need / 2**30:.1f} GiB on {device} but "

@@ -461,3 +461,34 @@ def test_population_too_large_for_memory_is_refused_with_the_largest_that_fits()
                            (10**10, 1, snake.n_joints, 2))
     with pytest.raises(MemoryError, match=r"snakes need .* GiB on cpu .* at most about \d+"):
         simulate(huge, snake)
+
+
+def test_memory_check_counts_what_the_cuda_pool_holds_as_free(monkeypatch):
+    """On CUDA the arrays of earlier launches stay reserved by Warp's memory pool after they are
+    freed; the check hands them back to the driver before it refuses (the GPU machine's search
+    refused 4,194,304 snakes with 44 of 80 GiB 'free' after a launch of 2,097,152)."""
+    import warp as wp
+
+    from snakewarp.physics import _simulate
+
+    class PooledGpu:
+        is_cpu = False
+        free_memory = 10 * 2**30  # the pool still reserves 30 GiB of freed arrays
+        threshold = 2**62
+
+    gpu = PooledGpu()
+
+    def synchronize(dev):
+        if dev.threshold == 0:  # the pool releases what it reserves beyond the threshold
+            dev.free_memory = 40 * 2**30
+
+    monkeypatch.setattr(wp, "get_device", lambda d: gpu)
+    monkeypatch.setattr(wp, "is_mempool_enabled", lambda d: True)
+    monkeypatch.setattr(wp, "get_mempool_release_threshold", lambda d: d.threshold)
+    monkeypatch.setattr(wp, "set_mempool_release_threshold",
+                        lambda d, t: setattr(d, "threshold", t))
+    monkeypatch.setattr(wp, "synchronize_device", synchronize)
+    _simulate._check_fits(1000, 20 * 2**20, "cuda:0")  # 19.5 GiB: fits once the pool let go
+    assert gpu.threshold == 2**62  # the pool's own setting is restored
+    with pytest.raises(MemoryError, match=r"40.0 GiB are free"):
+        _simulate._check_fits(2000, 20 * 2**20, "cuda:0")  # 39 GiB > 90 % of 40
