@@ -38,7 +38,7 @@ def run_variant(options: dict, tables: dict[int, np.ndarray], snake: SnakeConfig
     sim._LOADED.clear()
     out = {}
     for pop, tab in tables.items():
-        simulate(tab[:1, :2], snake, device=device)  # compile / load this launch shape
+        simulate(tab[:, :1], snake, device=device)  # compile / load this launch shape
         t0 = time.perf_counter()
         com = simulate(tab, snake, device=device).com[:, -1]
         out[pop] = (time.perf_counter() - t0, com)

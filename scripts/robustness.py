@@ -496,6 +496,12 @@ def memory(table: Table, generations: int, work: Path, device: str) -> None:
 
 def population(table: Table, device: str, steps: int, cap: int | None, start: int) -> None:
     tried = hk.population_search(device, steps=steps, start=start, max_population=cap)
+    population_row(table, tried, device, steps, cap)
+
+
+def population_row(table: Table, tried: list[dict], device: str, steps: int,
+                   cap: int | None) -> None:
+    """One table row from ``hk.population_search`` records."""
     ok = [t for t in tried if t["ok"]]
     last = tried[-1]
     trail = ", ".join(f"{t['population']}: {t['seconds']:.1f} s" if t["ok"] else
@@ -507,6 +513,24 @@ def population(table: Table, device: str, steps: int, cap: int | None, start: in
     table.add("load", f"largest population of one `simulate` launch ({device}, {steps} control "
               "steps, doubling)", len(tried),
               f"largest that worked: {ok[-1]['population'] if ok else 'none'}; {end}; {trail}")
+
+
+def gpu_population(table: Table, log: Path) -> None:
+    """The population search of a GPU run (``bash bench/device_run.sh scale``, its log and the
+    ``gpu.txt`` beside it): the records it printed, as a row of this table."""
+    import ast
+
+    tried = [ast.literal_eval(line) for line in log.read_text().splitlines()
+             if line.startswith("{'population'")]
+    if not tried:
+        raise SystemExit(f"scripts/robustness.py: {log}: no population search records in it")
+    card = log.with_name("gpu.txt")
+    name = card.read_text().split(",")[0].strip() if card.exists() else "GPU"
+    cmd = next((line for line in log.read_text().splitlines()
+                if line.startswith("== population:")), "")
+    steps = int(cmd.split("steps=")[1].split(",")[0]) if "steps=" in cmd else 0
+    where = log.relative_to(ROOT) if log.is_relative_to(ROOT) else log
+    population_row(table, tried, f"cuda:0, {name}, from {where}", steps, None)
 
 
 # -- report --------------------------------------------------------------------------------------
@@ -559,9 +583,10 @@ def write_report(path: Path, table: Table, args, started: dt.datetime, seconds: 
     lines += [f"- {n}" for n in table.notes] or ["- none"]
     lines += ["", "## Bugs found", ""]
     lines += [f"- {b}" for b in table.bugs] or ["- none"]
-    lines += ["", ("The GPU figures (largest population on one GPU) come from "
-                   "`python scripts/robustness.py --device cuda:0 --max-population-search "
-                   "--only population`, run on the GPU machine."), ""]
+    lines += ["", ("The GPU row (largest population on one GPU) is the population search of "
+                   "`bash bench/device_run.sh scale` on the GPU machine, read from its log with "
+                   "`--gpu-log`; `python scripts/robustness.py --device cuda:0 "
+                   "--max-population-search --only population` runs the same search there."), ""]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))
 
@@ -580,6 +605,8 @@ def main(argv=None) -> int:
     ap.add_argument("--search-start", type=int, default=64, help="first population tried")
     ap.add_argument("--only", default=",".join(SECTIONS),
                     help=f"comma-separated sections: {', '.join(SECTIONS)}")
+    ap.add_argument("--gpu-log", type=Path, default=None,
+                    help="add the population search of this GPU log (bench/device_run.sh scale)")
     ap.add_argument("--seed", type=int, default=None, help="seed of the kill moments")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "robustness.md")
     args = ap.parse_args(argv)
@@ -605,6 +632,8 @@ def main(argv=None) -> int:
             steps.append(("population", lambda: population(table, args.device,
                                                            args.search_steps, cap,
                                                            args.search_start)))
+        if args.gpu_log is not None:
+            steps.append(("population", lambda: gpu_population(table, args.gpu_log.resolve())))
         for name, step in steps:
             if name not in only:
                 continue
