@@ -27,8 +27,10 @@ Model (``build_mjcf``):
   (adjacent ones are parent and child, which MuJoCo filters; explicit ``<exclude>`` pairs make
   this independent of that default). MuJoCo has one friction coefficient where SnakeConfig has
   static and dynamic ones: we use ``friction_dynamic``, since a gait's headway comes mostly
-  from sliding contacts. ``condim=3`` (tangential friction only): torsional and rolling
-  friction would stop the spheres from rolling, which the sphere chain relies on. The cone is
+  from sliding contacts. ``condim=3`` (tangential friction only) by default, as snakewarp's
+  freely rolling spheres; with ``rolling_resistance_m > 0``, ``condim=6`` with that length as
+  MuJoCo's rolling friction (the same bound: torque <= mu_r times the normal force) and no
+  torsional friction. The cone is
   elliptic (isotropic Coulomb, as in snakewarp); contacts are MuJoCo's soft constraints, nearly
   critically damped, so ``restitution`` is not modelled (it is small, 0.1, by default).
 * Gravity ``-gravity_m_s2`` along z.
@@ -73,12 +75,17 @@ class MujocoSnakeOptions:
         its default 0.02 s lets servos and contacts push joints 0.25 rad past them; 0.5 ms
         keeps it to ~6 mrad and ground penetration under 0.4 mm at a 0.1 ms timestep.
     solver_iterations: Newton iterations per step.
+    noslip_iterations: MuJoCo's no-slip post-solve iterations per step (0: off, its default).
+        MuJoCo's friction is a soft constraint: a contact within the friction cone still creeps
+        a little under tangential load; the no-slip pass removes that creep, as a hard static
+        friction (snakewarp's, at the position level) has none.
     """
 
     servo_kv_nms: float | None = None
     contact_timeconst_s: float = 0.0005
     limit_timeconst_s: float = 0.0005
     solver_iterations: int = 50
+    noslip_iterations: int = 0
 
 
 def servo_kv(
@@ -137,12 +144,15 @@ def build_mjcf(
         (
             f'  <option timestep="{_f(timestep)}" gravity="0 0 {_f(-snake.gravity_m_s2)}" '
             f'integrator="implicitfast" cone="elliptic" solver="Newton" '
-            f'iterations="{options.solver_iterations}"/>'
+            f'iterations="{options.solver_iterations}" '
+            f'noslip_iterations="{options.noslip_iterations}"/>'
         ),
         "  <default>",
         (
-            f'    <geom condim="3" friction="{_f(mu)} 0 0" solref="{_f(timeconst)} 1" '
-            'contype="1" conaffinity="1"/>'
+            # rolling resistance: MuJoCo's rolling friction (condim 6), a length like ours
+            f'    <geom condim="{6 if snake.rolling_resistance_m > 0 else 3}" '
+            f'friction="{_f(mu)} 0 {_f(snake.rolling_resistance_m)}" '
+            f'solref="{_f(timeconst)} 1" contype="1" conaffinity="1"/>'
         ),
         "  </default>",
         "  <worldbody>",

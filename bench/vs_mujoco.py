@@ -42,7 +42,7 @@ _ROOT = Path(__file__).resolve().parents[1]
 if str(_ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(_ROOT))
 
-from bench.mujoco_snake import simulate_mujoco
+from bench.mujoco_snake import MujocoSnakeOptions, simulate_mujoco
 from snakewarp.gaits import REFERENCE_GAITS
 from snakewarp.snake import SnakeConfig
 
@@ -308,17 +308,19 @@ def run(
     device: str = "cpu",
     timestep: float = 0.0001,
     spread: bool = True,
+    options: MujocoSnakeOptions = MujocoSnakeOptions(),
 ) -> tuple[list[GaitRow], dict[str, float]]:
-    """Simulate the gaits ``names`` (angle tables [gaits, steps, joints, 2]) in both engines.
-    Returns rows and wall seconds."""
+    """Simulate the gaits ``names`` (angle tables [gaits, steps, joints, 2]) in both engines
+    (MuJoCo with ``options``). Returns rows and wall seconds."""
     from snakewarp.physics import simulate
 
     t0 = time.perf_counter()
     rollout = simulate(tables, snake, device=device)
     t1 = time.perf_counter()
-    com_mj = simulate_mujoco(tables, snake, timestep=timestep)
+    com_mj = simulate_mujoco(tables, snake, timestep=timestep, options=options)
     t2 = time.perf_counter()
-    com_half = simulate_mujoco(tables, snake, timestep=0.5 * timestep) if spread else None
+    com_half = (simulate_mujoco(tables, snake, timestep=0.5 * timestep, options=options)
+                if spread else None)
     t3 = time.perf_counter()
     sw = [motion(c, snake.trial_s) for c in np.asarray(rollout.com)]
     mj = [motion(c, snake.trial_s) for c in com_mj]
@@ -345,6 +347,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-poses", action="store_true", help="skip the held-pose check")
     p.add_argument("--substeps", type=int, default=None,
                    help="snakewarp substeps per control step (default: the robot's own)")
+    p.add_argument("--rolling-resistance", type=float, default=None, metavar="M",
+                   help="rolling resistance length in m for both engines (SnakeConfig."
+                        "rolling_resistance_m; default: the robot's own, 0)")
+    p.add_argument("--noslip", type=int, default=0, metavar="N",
+                   help="MuJoCo no-slip iterations per step (removes the creep of its soft "
+                        "friction; default 0, MuJoCo's own default)")
     p.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     args = p.parse_args(argv)
     if args.runs is not None:
@@ -358,10 +366,16 @@ def main(argv: list[str] | None = None) -> int:
         tables = np.stack([REFERENCE_GAITS[n](snake) for n in names])
     if args.substeps is not None:
         snake = snake.model_copy(update={"substeps": args.substeps})
-    rows, seconds = run(snake, names, tables, args.device, args.timestep, not args.no_spread)
+    if args.rolling_resistance is not None:
+        snake = SnakeConfig.model_validate(
+            snake.model_dump() | {"rolling_resistance_m": args.rolling_resistance})
+    rows, seconds = run(snake, names, tables, args.device, args.timestep, not args.no_spread,
+                        MujocoSnakeOptions(noslip_iterations=args.noslip))
     print(
-        f"snakewarp (device {args.device}, {snake.substeps} substeps/control step) vs MuJoCo "
-        f"(timestep {args.timestep * 1e3:g} ms); {snake.n_steps} steps x "
+        f"snakewarp (device {args.device}, {snake.substeps} substeps/control step, rolling "
+        f"resistance {snake.rolling_resistance_m:g} m) vs MuJoCo "
+        f"(timestep {args.timestep * 1e3:g} ms, {args.noslip} no-slip iterations); "
+        f"{snake.n_steps} steps x "
         f"{snake.dt_control_s:g} s; sw = snakewarp, mj = MuJoCo, ratio = sw/mj, "
         "mj drift = MuJoCo at half its timestep (speed factor, heading change)"
     )

@@ -18,7 +18,9 @@ Defaults describe a robot of plausible size and strength (the paper gives no num
   converge it (16 % from 40 to 80);
 * 12 active-set sweeps of the joint solve per substep (``solver_sweeps``);
 * servos without a speed limit: constant desired poses settle without one (all but 2 of the
-  260 test poses at rest by the end of the trial; snakewarp/physics/README.md, "Energy").
+  260 test poses at rest by the end of the trial; snakewarp/physics/README.md, "Energy");
+* ``rolling_resistance_m`` (rolling friction of the contacts, MuJoCo's definition): see its
+  field and snakewarp/physics/README.md, "Rolling resistance".
 """
 
 from __future__ import annotations
@@ -46,6 +48,12 @@ class SnakeConfig(BaseModel):
     friction_static: float = Field(0.8, ge=0, description="Coulomb static coefficient")
     friction_dynamic: float = Field(0.6, ge=0, description="Coulomb dynamic coefficient")
     restitution: float = Field(0.1, ge=0, le=1, description="normal restitution of contacts")
+    rolling_resistance_m: float = Field(
+        0.0, ge=0, le=0.01,
+        description="rolling resistance length mu_r (m, MuJoCo's rolling friction): a contact "
+        "resists the relative rolling of its spheres with a torque of at most mu_r times its "
+        "normal force. 0, the default, is the paper's rigid spheres, which roll freely (ODE "
+        "without rolling friction); hard shells on a floor are of order 1e-4 m")
     gravity_m_s2: float = Field(9.81, ge=0, description="gravity magnitude, along -z")
     dt_control_s: float = Field(0.05, gt=0, description="control step: desired angles change")
     n_steps: int = Field(180, ge=1, description="control steps in a trial")

@@ -525,6 +525,7 @@ def simulate_snakes(
     mu_s: float,
     mu_d: float,
     restitution: float,
+    mu_roll: float,  # rolling resistance length (m); 0: spheres roll freely
     gravity: float,
     dt_control: float,
     drop_height: float,
@@ -975,10 +976,26 @@ def simulate_snakes(
                     dvn = -wp.min(-dvn, c_pen[s, ci] * inv_h)
                 p = p + n * (dvn / (scale * inv_m))
                 vs[s, a] = va + p * inv_m
-                ws[s, a] = wa + wp.cross(ra, p) * inv_i
+                wa = wa + wp.cross(ra, p) * inv_i
                 if b >= 0:
                     vs[s, b] = vb - p * inv_m
-                    ws[s, b] = wb - wp.cross(rb, p) * inv_i
+                    wb = wb - wp.cross(rb, p) * inv_i
+                if mu_roll > 0.0:
+                    # rolling resistance: an angular impulse against the relative rolling
+                    # (the tangential part of the relative spin), at most mu_r times the normal
+                    # impulse, never reversing it; spin about the normal stays free
+                    wrel = wa - wb
+                    wroll = wrel - n * wp.dot(wrel, n)
+                    wl = wp.length(wroll)
+                    if wl > 1.0e-9:
+                        lmag = wp.min(wl * inertia / scale, mu_roll * c_lam[s, ci] * inv_h)
+                        lr = wroll * (-lmag / wl)
+                        wa = wa + lr * inv_i
+                        if b >= 0:
+                            wb = wb - lr * inv_i
+                ws[s, a] = wa
+                if b >= 0:
+                    ws[s, b] = wb
 
     max_pen[s] = pen_worst
     max_excess[s] = excess_worst

@@ -328,6 +328,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
             snake.friction_static,
             snake.friction_dynamic,
             snake.restitution,
+            snake.rolling_resistance_m,
             snake.gravity_m_s2,
             snake.dt_control_s,
             float(drop_height_m),

@@ -424,6 +424,20 @@ def _constant_limit_poses(snake: SnakeConfig, rng: np.random.Generator, n: int) 
     return np.broadcast_to(vals, (n, snake.n_steps, snake.n_joints, 2)).astype(np.float32)
 
 
+def test_rolling_resistance_brings_the_rolling_arc_to_rest():
+    """The one constant limit pose that rolls on like a wheel on the flat floor (every vertical
+    axis at -limit: an upright arc; seed 6, table 13) stops with a rolling resistance of
+    0.1 mm, as in MuJoCo (soft contacts), and the resistance only takes energy away."""
+    tab = _constant_limit_poses(SnakeConfig(), np.random.default_rng(6), 200)[13:14]
+    free, resisted = SnakeConfig(), SnakeConfig(rolling_resistance_m=1e-4)
+    r_free, r_res = simulate(tab, free), simulate(tab, resisted)
+    assert _last_second_speed(r_free, free)[0] > 0.05
+    assert _last_second_speed(r_res, resisted)[0] < 0.005
+    k = round(1.0 / free.dt_control_s)
+    assert r_res.energy_j[0, -1] <= r_res.energy_j[0, -1 - k] + 1e-3
+    assert r_res.energy_j.max() <= r_free.energy_j.max() + 0.05
+
+
 def _rubble(rng: np.random.Generator) -> Scene:
     """Low boxes (1-4 cm) scattered under and around the initial pose."""
     lo = np.column_stack([rng.uniform(-1.0, 1.0, (40, 2)), np.zeros(40)])
