@@ -141,3 +141,15 @@ def test_evolved_gaits_cross_check_reads_every_run_under_a_directory(tmp_path) -
     assert [r.gait for r in rows] == names and all(np.isfinite(r.mujoco.speed_m_s) for r in rows)
     with pytest.raises(SystemExit, match="no run directory"):
         evolved_gaits(tmp_path / "exp" / "runs" / "lms-0" / "generations")
+
+
+def test_rolling_resistance_and_noslip_reach_the_mujoco_model() -> None:
+    from bench.mujoco_snake import MujocoSnakeOptions
+
+    free = build_model(SNAKE, timestep=TIMESTEP)
+    assert set(free.geom_condim) == {3}
+    rolling = build_model(SNAKE.model_copy(update={"rolling_resistance_m": 2e-4}),
+                          timestep=TIMESTEP, options=MujocoSnakeOptions(noslip_iterations=5))
+    assert set(rolling.geom_condim) == {6}
+    np.testing.assert_allclose(rolling.geom_friction[:, 2], 2e-4)
+    assert rolling.opt.noslip_iterations == 5 and free.opt.noslip_iterations == 0
