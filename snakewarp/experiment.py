@@ -132,7 +132,8 @@ def plan_experiment(name: str, exp_dir: str | Path, grammar_text: str, runs: int
     if p.adapts and from_dir is None and not meta_path.exists():
         raise ValueError(f"experiment {name} adapts earlier gaits: give --from EXPERIMENT_DIR "
                          "(e.g. a finished fig5-any)")
-    cfg = merge(base or EvolveConfig(), {**p.settings, **(overrides or {})})
+    # a preset names its scene: the boxes of a custom scene in ``base`` do not carry over
+    cfg = merge(base or EvolveConfig(), {**p.settings, "scene_boxes": [], **(overrides or {})})
     seeds_path = exp_dir / "seeds.json"
     if seeds_path.exists():
         seeds = read_json(seeds_path)

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -113,3 +115,13 @@ def test_missing_scene_file_and_inconsistent_custom_scene_are_refused(tmp_path):
         merge(EvolveConfig(), {"scene_boxes": [{"min": [0, 0, 0], "max": [1, 1, 1]}]})
     with pytest.raises(ConfigError, match="unknown scene 'moon'.*scene file"):
         merge(EvolveConfig(), scene_overrides("moon"))
+
+
+def test_an_experiment_preset_names_its_scene_over_a_custom_one(tmp_path):
+    from snakewarp.experiment import plan_experiment
+
+    base = merge(EvolveConfig(), {"scene": "custom",
+                                  "scene_boxes": [{"min": [1, 1, 0], "max": [2, 2, 1]}]})
+    grammar = (Path(__file__).resolve().parents[2] / "grammars" / "snake.bnf").read_text()
+    specs = plan_experiment("fig7-tunnel", tmp_path / "exp", grammar, runs=1, base=base)
+    assert {(s.cfg.scene, len(s.cfg.scene_boxes)) for s in specs} == {("tunnel", 0)}
