@@ -97,13 +97,16 @@ def evolve(
     device: Optional[str] = typer.Option(
         None, help="cpu (default, all cores), cuda:N, or cuda:N+cpu (GPU and host cores)"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvolveConfig fields"),
+    set_: Optional[list[str]] = typer.Option(
+        None, "--set", help="FIELD=VALUE: any config field by its dotted path, the value read "
+                            "as YAML (e.g. snake.rolling_resistance_m=0.0001); repeatable"),
     out: Optional[Path] = typer.Option(None, help="run directory (default runs/evolve-...)"),
     replay: bool = typer.Option(True, help="write replay images of the best gait at the end"),
     plain: Optional[bool] = typer.Option(None, help="plain progress lines (default: if no tty)"),
 ) -> None:
     """Run one evolution with the paper's defaults (Table 1), checkpointing every generation."""
     try:
-        from snakewarp.config import EvolveConfig, load_config, merge, scene_overrides
+        from snakewarp.config import EvolveConfig, load_config, merge, parse_sets, scene_overrides
         from snakewarp.physics import check_device
         from snakewarp.runner import start_run
 
@@ -114,7 +117,7 @@ def evolve(
                           **_resampling(fitness_resample),
                           "gp.population_size": population, "gp.max_generations": generations,
                           "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
-                          "device": device})
+                          "device": device, **parse_sets(set_)})
         check_device(cfg.device)
         try:
             grammar_text = grammar.read_text()
@@ -173,14 +176,19 @@ def replay_cmd(
     out: Optional[Path] = typer.Option(None, help="output folder (RUN_DIR/replay or ./replay)"),
     usd: bool = typer.Option(False, help="also write a USD stage (needs usd-core)"),
     gif: bool = typer.Option(True, help="write the animated GIF"),
+    set_: Optional[list[str]] = typer.Option(
+        None, "--set", help="FIELD=VALUE: any config field by its dotted path, the value read "
+                            "as YAML (e.g. snake.rolling_resistance_m=0.0001); repeatable"),
 ) -> None:
     """Re-simulate a gait: top/side views, Figure 10 trajectory, GIF, fitness as text."""
     try:
+        from snakewarp.config import parse_sets
         from snakewarp.replay import load_genotype, replay
 
         g = load_genotype(source, grammar)
         target = out or (source / "replay" if source.is_dir() else Path("replay") / source.stem)
-        summary = replay(g, target, scene=scene, damage=damage, usd=usd, gif=gif)
+        summary = replay(g, target, scene=scene, damage=damage, usd=usd, gif=gif,
+                         overrides=parse_sets(set_))
     except (*_user_errors(), ImportError) as e:
         _fail(str(e))
     typer.echo((target / "fitness.txt").read_text().rstrip())
@@ -233,6 +241,9 @@ def experiment(
         None, help="local backend: deal runs over these devices, one worker each "
                    "(cuda:0,cuda:1,...; cpu may repeat)"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvolveConfig fields"),
+    set_: Optional[list[str]] = typer.Option(
+        None, "--set", help="FIELD=VALUE: any config field by its dotted path, the value read "
+                            "as YAML (e.g. snake.rolling_resistance_m=0.0001); repeatable"),
     out: Optional[Path] = typer.Option(None, help="experiment directory (runs/<name>)"),
     resume: bool = typer.Option(False, help="continue an interrupted experiment"),
     backend: str = typer.Option("local", help="local (one process, batched) or ray"),
@@ -243,7 +254,7 @@ def experiment(
 ) -> None:
     """Run one of the paper's Section 4 experiments: R runs of LMS and of canonical GP."""
     try:
-        from snakewarp.config import EvolveConfig, load_config
+        from snakewarp.config import EvolveConfig, load_config, parse_sets
         from snakewarp.experiment import plan_experiment, preset
 
         if name == "fig11-13-generality":
@@ -263,7 +274,7 @@ def experiment(
         overrides = {"gp.population_size": population, "gp.max_generations": generations,
                      "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
                      "device": device, "fitness_replicas": fitness_replicas,
-                     **_resampling(fitness_resample)}
+                     **_resampling(fitness_resample), **parse_sets(set_)}
         if backend == "local":  # a Ray cluster's devices are its workers' to check
             from snakewarp.physics import check_device
 

@@ -211,7 +211,28 @@ def merge(cfg: EvolveConfig, overrides: dict) -> EvolveConfig:
             continue
         node = data
         *parents, leaf = dotted.split(".")
-        for key in parents:
+        for depth, key in enumerate(parents):
+            if not isinstance(node.get(key), dict):
+                raise ConfigError(f"command line: {'.'.join(parents[:depth + 1])}: no such "
+                                  f"group of fields (setting {dotted})")
             node = node[key]
         node[leaf] = value
     return validate_config(data, "command line")
+
+
+def parse_sets(items: list[str] | None) -> dict:
+    """``--set FIELD=VALUE`` options as overrides for ``merge``: FIELD a dotted path of
+    EvolveConfig (``snake.rolling_resistance_m``), VALUE read as YAML (numbers, true/false,
+    lists)."""
+    out = {}
+    for item in items or []:
+        field, eq, text = item.partition("=")
+        if not eq or not field.strip() or not text.strip():
+            raise ConfigError(f"--set {item!r}: expected FIELD=VALUE, e.g. "
+                              "snake.rolling_resistance_m=0.0001")
+        try:
+            out[field.strip()] = yaml.safe_load(text)
+        except (yaml.YAMLError, ValueError, TypeError) as e:
+            raise ConfigError(f"--set {item!r}: the value is not valid YAML "
+                              f"({getattr(e, 'problem', e)})") from None
+    return out

@@ -45,15 +45,17 @@ def load_genotype(source: str | Path, grammar: str | Path = "grammars/snake.bnf"
 
 
 def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
-           damage: int | None = None, usd: bool = False, gif: bool = True) -> dict:
+           damage: int | None = None, usd: bool = False, gif: bool = True,
+           overrides: dict | None = None) -> dict:
     """Simulate ``genotype`` (optionally in another scene, a built-in's name or a scene file,
-    or with damage) and write the outputs.
+    with damage, or with other config ``overrides`` such as ``{"snake.substeps": 40}``) and
+    write the outputs.
 
     Returns the summary also written to ``out_dir/replay.json`` (fitness, displacement, files).
     """
     from snakewarp import render
 
-    cfg = merge(genotype.cfg, {**scene_overrides(scene), "damage": damage})
+    cfg = merge(genotype.cfg, {**scene_overrides(scene), "damage": damage, **(overrides or {})})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ev = SnakeEvaluator.from_config(cfg)
@@ -82,8 +84,8 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
 
         files["usd"] = str(write_usd(seg, s.radius_m, s.dt_control_s,
                                      boxes if len(boxes) else None, out / "gait.usda"))
-    same_conditions = ((cfg.scene, cfg.scene_boxes, cfg.damage)
-                       == (genotype.cfg.scene, genotype.cfg.scene_boxes, genotype.cfg.damage))
+    same_conditions = (cfg.model_dump(exclude={"device"})
+                       == genotype.cfg.model_dump(exclude={"device"}))
     summary = {
         "source": str(genotype.source), "phenotype": phen, "scene": cfg.scene,
         "damage": cfg.damage, "fitness_kind": cfg.fitness, "fitness": fit,

@@ -128,3 +128,13 @@ def test_runs_dealt_over_several_workers_give_the_same_results(fig5, tmp_path):
 def test_bad_device_is_named(tmp_path, tiny_config):
     r = _experiment("fig5-any", tmp_path / "x", tiny_config, "--devices", "cpu,gpu7")
     assert r.exit_code == 2 and "device" in r.output
+
+
+def test_set_reaches_every_run_of_an_experiment(tmp_path, tiny_config):
+    r = _experiment("fig5-any", tmp_path / "x", tiny_config, "--set", "snake.substeps=7",
+                    "--set", "gp.max_generations=0", "--no-report")
+    assert r.exit_code == 0, r.output
+    for run in (tmp_path / "x" / "runs").iterdir():
+        assert json.loads((run / "config.json").read_text())["snake"]["substeps"] == 7
+    r = _experiment("fig5-any", tmp_path / "y", tiny_config, "--set", "snake.substeps=0")
+    assert r.exit_code == 2 and "snake.substeps" in r.output

@@ -111,3 +111,24 @@ def test_bad_scene_file_stops_evolve_naming_it(tmp_path, tiny_config):
                             "--out", str(tmp_path / "run"), "--plain", "--scene", str(scene)])
     assert r.exit_code == 2 and "arena.yaml: boxes.0.max" in r.output
     assert not (tmp_path / "run").exists()
+
+
+def test_set_reaches_any_config_field_on_evolve_and_replay(tmp_path, tiny_config):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["evolve", "--grammar", str(GRAMMAR), "--config", str(tiny_config),
+                            "--out", str(out), "--plain", "--no-replay",
+                            "--set", "snake.rolling_resistance_m=0.0001", "--set", "gp.elitism=3"])
+    assert r.exit_code == 0, r.output
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["snake"]["rolling_resistance_m"] == 1e-4 and cfg["gp"]["elitism"] == 3
+    r = runner.invoke(app, ["replay", str(out), "--no-gif"])
+    assert r.exit_code == 0, r.output
+    same = json.loads((out / "replay" / "replay.json").read_text())
+    assert same["fitness"] == same["recorded_fitness"]
+    # replayed under other physics: not the run's conditions, so no recorded fitness beside it
+    r = runner.invoke(app, ["replay", str(out), "--no-gif", "--out", str(tmp_path / "free"),
+                            "--set", "snake.rolling_resistance_m=0"])
+    assert r.exit_code == 0, r.output
+    assert json.loads((tmp_path / "free" / "replay.json").read_text())["recorded_fitness"] is None
+    r = runner.invoke(app, ["replay", str(out), "--set", "snake.radius=1"])
+    assert r.exit_code == 2 and "snake.radius: Extra inputs are not permitted" in r.output

@@ -125,3 +125,23 @@ def test_an_experiment_preset_names_its_scene_over_a_custom_one(tmp_path):
     grammar = (Path(__file__).resolve().parents[2] / "grammars" / "snake.bnf").read_text()
     specs = plan_experiment("fig7-tunnel", tmp_path / "exp", grammar, runs=1, base=base)
     assert {(s.cfg.scene, len(s.cfg.scene_boxes)) for s in specs} == {("tunnel", 0)}
+
+
+def test_set_options_become_validated_overrides():
+    from snakewarp.config import parse_sets
+
+    sets = parse_sets(["snake.rolling_resistance_m=0.0001", "gp.cache_fitness=false",
+                       "seed = 7"])
+    assert sets == {"snake.rolling_resistance_m": 1e-4, "gp.cache_fitness": False, "seed": 7}
+    c = merge(EvolveConfig(), sets)
+    assert (c.snake.rolling_resistance_m, c.gp.cache_fitness, c.seed) == (1e-4, False, 7)
+    for bad, message in [("seed", "expected FIELD=VALUE"), ("seed=", "expected FIELD=VALUE"),
+                         ("seed=[1", "not valid YAML")]:
+        with pytest.raises(ConfigError, match=message):
+            parse_sets([bad])
+    with pytest.raises(ConfigError, match="snake.radius: Extra inputs"):
+        merge(EvolveConfig(), parse_sets(["snake.radius=0.1"]))
+    with pytest.raises(ConfigError, match="robot: no such group of fields"):
+        merge(EvolveConfig(), parse_sets(["robot.radius_m=0.1"]))
+    with pytest.raises(ConfigError, match=r"seed: no such group of fields \(setting seed.x\)"):
+        merge(EvolveConfig(), parse_sets(["seed.x=1"]))
