@@ -79,6 +79,10 @@ class MujocoSnakeOptions:
         MuJoCo's friction is a soft constraint: a contact within the friction cone still creeps
         a little under tangential load; the no-slip pass removes that creep, as a hard static
         friction (snakewarp's, at the position level) has none.
+    self_friction: friction coefficient between two spheres of the snake (None: the same as
+        against the ground and the boxes). MuJoCo combines two geoms' coefficients by their
+        maximum, so the spheres get this one and the floor and the boxes ``friction_dynamic``
+        explicitly; MuJoCo clamps 0 to 1e-5.
     """
 
     servo_kv_nms: float | None = None
@@ -86,6 +90,7 @@ class MujocoSnakeOptions:
     limit_timeconst_s: float = 0.0005
     solver_iterations: int = 50
     noslip_iterations: int = 0
+    self_friction: float | None = None
 
 
 def servo_kv(
@@ -131,6 +136,14 @@ def build_mjcf(
         raise ValueError(f"bench/mujoco_snake.py: timestep must be > 0, got {timestep}")
     boxes = _check_boxes(scene_boxes)
     n, r, mu = snake.n_segments, snake.radius_m, snake.friction_dynamic
+    mu_self = mu if options.self_friction is None else max(options.self_friction, 1e-5)
+    if mu_self > mu:
+        raise ValueError("bench/mujoco_snake.py: self_friction above friction_dynamic cannot "
+                         "be modelled (MuJoCo takes the larger of two geoms' coefficients)")
+    # the floor's and the boxes' own coefficient, so that a lower one on the spheres acts
+    # between spheres only
+    ground = f'friction="{_f(mu)} 0 {_f(snake.rolling_resistance_m)}"'
+
     lim = snake.joint_limit_rad
     kv = servo_kv(snake, timestep, options)
     kp = snake.servo_gain_per_s * kv
@@ -151,19 +164,19 @@ def build_mjcf(
         (
             # rolling resistance: MuJoCo's rolling friction (condim 6), a length like ours
             f'    <geom condim="{6 if snake.rolling_resistance_m > 0 else 3}" '
-            f'friction="{_f(mu)} 0 {_f(snake.rolling_resistance_m)}" '
+            f'friction="{_f(mu_self)} 0 {_f(snake.rolling_resistance_m)}" '
             f'solref="{_f(timeconst)} 1" contype="1" conaffinity="1"/>'
         ),
         "  </default>",
         "  <worldbody>",
-        '    <geom name="floor" type="plane" size="0 0 1" pos="0 0 0"/>',
+        f'    <geom name="floor" type="plane" size="0 0 1" pos="0 0 0" {ground}/>',
     ]
     for k, (lo, hi) in enumerate(boxes):
         centre = 0.5 * (lo + hi)
         half = 0.5 * (hi - lo)
         lines.append(
             f'    <geom name="box{k}" type="box" pos="{" ".join(map(_f, centre))}" '
-            f'size="{" ".join(map(_f, half))}"/>'
+            f'size="{" ".join(map(_f, half))}" {ground}/>'
         )
     indent = "    "
     for i in range(n):

@@ -353,6 +353,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--noslip", type=int, default=0, metavar="N",
                    help="MuJoCo no-slip iterations per step (removes the creep of its soft "
                         "friction; default 0, MuJoCo's own default)")
+    p.add_argument("--self-friction", type=float, default=None, metavar="MU",
+                   help="MuJoCo friction between two spheres of the snake (default: as against "
+                        "the ground); 0 makes self contacts frictionless")
     p.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     args = p.parse_args(argv)
     if args.runs is not None:
@@ -370,11 +373,13 @@ def main(argv: list[str] | None = None) -> int:
         snake = SnakeConfig.model_validate(
             snake.model_dump() | {"rolling_resistance_m": args.rolling_resistance})
     rows, seconds = run(snake, names, tables, args.device, args.timestep, not args.no_spread,
-                        MujocoSnakeOptions(noslip_iterations=args.noslip))
+                        MujocoSnakeOptions(noslip_iterations=args.noslip,
+                                           self_friction=args.self_friction))
     print(
         f"snakewarp (device {args.device}, {snake.substeps} substeps/control step, rolling "
         f"resistance {snake.rolling_resistance_m:g} m) vs MuJoCo "
-        f"(timestep {args.timestep * 1e3:g} ms, {args.noslip} no-slip iterations); "
+        f"(timestep {args.timestep * 1e3:g} ms, {args.noslip} no-slip iterations, self "
+        f"friction {'as the ground' if args.self_friction is None else args.self_friction}); "
         f"{snake.n_steps} steps x "
         f"{snake.dt_control_s:g} s; sw = snakewarp, mj = MuJoCo, ratio = sw/mj, "
         "mj drift = MuJoCo at half its timestep (speed factor, heading change)"

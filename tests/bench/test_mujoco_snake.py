@@ -153,3 +153,15 @@ def test_rolling_resistance_and_noslip_reach_the_mujoco_model() -> None:
     assert set(rolling.geom_condim) == {6}
     np.testing.assert_allclose(rolling.geom_friction[:, 2], 2e-4)
     assert rolling.opt.noslip_iterations == 5 and free.opt.noslip_iterations == 0
+
+
+def test_self_friction_acts_between_spheres_only() -> None:
+    from bench.mujoco_snake import MujocoSnakeOptions
+
+    model = build_model(SNAKE, timestep=TIMESTEP, options=MujocoSnakeOptions(self_friction=0.0))
+    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    sphere = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "sphere3")
+    assert model.geom_friction[floor, 0] == pytest.approx(SNAKE.friction_dynamic)
+    assert model.geom_friction[sphere, 0] == pytest.approx(1e-5)
+    with pytest.raises(ValueError, match="self_friction above friction_dynamic"):
+        build_model(SNAKE, timestep=TIMESTEP, options=MujocoSnakeOptions(self_friction=0.9))
