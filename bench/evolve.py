@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     sample = angle_table(ev.phenotypes[: max(1, args.baseline_trials)], snake)
     if args.baseline_trials > 0:
         try:
-            from mujoco_snake import simulate_mujoco
+            from snakewarp.mujoco_twin import simulate_mujoco
 
             t0 = time.perf_counter()
             simulate_mujoco(sample[: args.baseline_trials], snake)
@@ -95,7 +95,7 @@ def main(argv=None) -> int:
             print("(mujoco not installed: no CPU baseline)")
     if args.device.startswith("cuda") and args.mujoco_warp:
         try:
-            from mujoco_snake import mujoco_warp_seconds_per_trial
+            from snakewarp.mujoco_twin import mujoco_warp_seconds_per_trial
 
             tile = np.repeat(sample, int(np.ceil(args.population / len(sample))), axis=0)
             per_gen = mujoco_warp_seconds_per_trial(tile[: args.population], snake,

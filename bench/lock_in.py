@@ -93,7 +93,7 @@ def main() -> None:
     engines = {f"snakewarp, {args.substeps} substeps":
                simulate(tables, snake, record="segments").segments.astype(np.float64)}
     try:
-        from mujoco_snake import simulate_mujoco
+        from snakewarp.mujoco_twin import simulate_mujoco
 
         engines[f"MuJoCo, {args.mujoco_timestep * 1e3:g} ms"] = simulate_mujoco(
             tables, snake, timestep=args.mujoco_timestep, record="segments")

@@ -4,7 +4,7 @@
 
 Prints one row per device and population: wall seconds for one trial of the whole population
 (compile excluded), seconds per trial per snake, snake-substeps/s, and, when the optional
-``bench/mujoco_snake.py`` and the ``mujoco`` package are importable, MuJoCo (one CPU core, 1 ms
+the ``mujoco`` package (``snakewarp.mujoco_twin``) is importable, MuJoCo (one CPU core, 1 ms
 timestep) and MuJoCo Warp (GPU) on the same model as ratios ``snakewarp speed / MuJoCo speed``.
 The CPU ratio is per core: snakewarp's CPU time is divided over the cores it used.
 Tables are random serpenoid sidewinding gaits (contacts and servos busy, like evolved gaits).
@@ -53,14 +53,14 @@ def mujoco_columns(snake: SnakeConfig, tables: np.ndarray, device: str) -> str:
     try:
         import mujoco  # noqa: F401
 
-        from bench import mujoco_snake
+        from snakewarp import mujoco_twin
     except ImportError:
         return "mujoco not installed"
     if device == "cpu":
-        sps = mujoco_snake.mujoco_cpu_steps_per_s(snake, timestep=0.001)
+        sps = mujoco_twin.mujoco_cpu_steps_per_s(snake, timestep=0.001)
         return f"MuJoCo CPU {sps:,.0f} steps/s/core ({snake.trial_s / 0.001 / sps:.3f} s/trial)"
     try:
-        sec = mujoco_snake.mujoco_warp_seconds_per_trial(
+        sec = mujoco_twin.mujoco_warp_seconds_per_trial(
             tables, snake, timestep=0.001, device=device
         )
     except ImportError:

@@ -42,7 +42,7 @@ _ROOT = Path(__file__).resolve().parents[1]
 if str(_ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(_ROOT))
 
-from bench.mujoco_snake import MujocoSnakeOptions, simulate_mujoco
+from snakewarp.mujoco_twin import MujocoSnakeOptions, simulate_mujoco
 from snakewarp.gaits import REFERENCE_GAITS
 from snakewarp.snake import SnakeConfig
 

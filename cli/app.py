@@ -176,6 +176,8 @@ def replay_cmd(
     out: Optional[Path] = typer.Option(None, help="output folder (RUN_DIR/replay or ./replay)"),
     usd: bool = typer.Option(False, help="also write a USD stage (needs usd-core)"),
     gif: bool = typer.Option(True, help="write the animated GIF"),
+    mujoco: bool = typer.Option(False, help="also run the table in MuJoCo (0.1 ms; needs the "
+                                            "mujoco extra) and report its fitness beside"),
     set_: Optional[list[str]] = typer.Option(
         None, "--set", help="FIELD=VALUE: any config field by its dotted path, the value read "
                             "as YAML (e.g. snake.rolling_resistance_m=0.0001); repeatable"),
@@ -188,7 +190,7 @@ def replay_cmd(
         g = load_genotype(source, grammar)
         target = out or (source / "replay" if source.is_dir() else Path("replay") / source.stem)
         summary = replay(g, target, scene=scene, damage=damage, usd=usd, gif=gif,
-                         overrides=parse_sets(set_))
+                         overrides=parse_sets(set_), mujoco=mujoco)
     except (*_user_errors(), ImportError) as e:
         _fail(str(e))
     typer.echo((target / "fitness.txt").read_text().rstrip())

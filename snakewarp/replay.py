@@ -6,10 +6,12 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 import lpcsg
 from snakewarp.config import EvolveConfig, merge, scene_overrides, validate_config
 from snakewarp.evaluate import SnakeEvaluator
-from snakewarp.fitness import displacement
+from snakewarp.fitness import displacement, fitness
 from snakewarp.rundir import atomic_write, read_json
 
 
@@ -46,10 +48,12 @@ def load_genotype(source: str | Path, grammar: str | Path = "grammars/snake.bnf"
 
 def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
            damage: int | None = None, usd: bool = False, gif: bool = True,
-           overrides: dict | None = None) -> dict:
+           overrides: dict | None = None, mujoco: bool = False) -> dict:
     """Simulate ``genotype`` (optionally in another scene, a built-in's name or a scene file,
     with damage, or with other config ``overrides`` such as ``{"snake.substeps": 40}``) and
-    write the outputs.
+    write the outputs. With ``mujoco`` the same table also runs in MuJoCo
+    (``snakewarp.mujoco_twin``, 0.1 ms step, the ``mujoco`` extra), whose fitness is reported
+    beside this engine's.
 
     Returns the summary also written to ``out_dir/replay.json`` (fitness, displacement, files).
     """
@@ -67,6 +71,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     dist = float(displacement(roll.com, cfg.fitness)[0])
     seg, com, boxes = roll.segments[0], roll.com[0], ev.scene.boxes
     s = cfg.snake
+    summary_mj = _mujoco_check(phen, cfg, ev, boxes) if mujoco else {}  # before any file
     title = f"{cfg.scene}, fitness {fit:.1f} ({cfg.fitness})" + (
         f", {cfg.damage} dead joints" if cfg.damage else "")
     files = {k: str(v) for k, v in render.render_views(
@@ -90,7 +95,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         "source": str(genotype.source), "phenotype": phen, "scene": cfg.scene,
         "damage": cfg.damage, "fitness_kind": cfg.fitness, "fitness": fit,
         "displacement_m": dist, "trial_s": s.n_steps * s.dt_control_s,
-        "speed_m_s": dist / (s.n_steps * s.dt_control_s),
+        "speed_m_s": dist / (s.n_steps * s.dt_control_s), "heading_deg": _heading_deg(com),
         "ensemble_fitness": ensemble, "fitness_replicas": cfg.fitness_replicas,
         "recorded_fitness": genotype.recorded_fitness if same_conditions else None,
         # how physical the trial was: see Rollout and snakewarp/physics/README.md
@@ -99,6 +104,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         "max_torque_ratio": float(roll.max_torque_ratio[0]),
         "over_torque_share": float(roll.over_torque_share[0]),
         "files": files,
+        **summary_mj,
     }
     atomic_write(out / "replay.json", json.dumps(summary, indent=1) + "\n")
     lines = [f"fitness        {fit:.4f} ({cfg.fitness}; 100 = twice the body length)",
@@ -111,12 +117,49 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
                      f"but this one perturbed by {cfg.fitness_noise_rad:g} rad, {drawn})")
     if summary["recorded_fitness"] is not None:
         lines.append(f"recorded       {summary['recorded_fitness']:.4f} (by the run)")
+    if mujoco:
+        ratio = fit / summary["mujoco_fitness"] if summary["mujoco_fitness"] > 0 else float("inf")
+        turn = (summary["mujoco_heading_deg"] - summary["heading_deg"] + 180.0) % 360.0 - 180.0
+        lines.append(f"mujoco         {summary['mujoco_fitness']:.4f} (the same table in MuJoCo "
+                     f"at {1e3 * MUJOCO_TIMESTEP_S:g} ms: this engine's fitness is {ratio:.2f}x "
+                     f"its; heading {turn:+.0f} deg from this one's)")
     lines.append(f"servo torque   worst {summary['max_torque_ratio']:.2f}x its limit in a substep, "
                  f"{100 * summary['over_torque_share']:.2f} % of servo-substeps over 1.05x")
     lines.append(f"plausibility   fastest sphere {summary['max_speed_m_s']:.2f} m/s, deepest "
                  f"overlap {1000 * summary['max_penetration_m']:.1f} mm")
     atomic_write(out / "fitness.txt", "\n".join(lines) + "\n")
     return summary
+
+
+#: MuJoCo's step in ``replay(mujoco=True)``: the cross-check's (bench/vs_mujoco.py)
+MUJOCO_TIMESTEP_S = 1e-4
+
+
+def _heading_deg(com) -> float:
+    """Direction of the final displacement of a centre-of-mass track [steps + 1, 3], degrees
+    from +x."""
+    d = com[-1, :2] - com[0, :2]
+    return float(np.degrees(np.arctan2(d[1], d[0])))
+
+
+def _mujoco_check(phen: str, cfg: EvolveConfig, ev: SnakeEvaluator, boxes) -> dict:
+    """The phenotype's trial in MuJoCo: its fitness, speed and heading (replay.json fields)."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        raise ImportError("replay with MuJoCo needs the mujoco package: pip install "
+                          "'snakewarp[mujoco]'") from None
+    from snakewarp.controller import angle_table
+    from snakewarp.mujoco_twin import MujocoSnakeOptions, simulate_mujoco
+
+    s = cfg.snake
+    com = simulate_mujoco(angle_table([phen], s), s, timestep=MUJOCO_TIMESTEP_S,
+                          scene_boxes=boxes if len(boxes) else None,
+                          options=MujocoSnakeOptions(dead_joints=tuple(ev.dead_joints)))
+    return {"mujoco_fitness": float(fitness(com, s, cfg.fitness)[0]),
+            "mujoco_speed_m_s": float(displacement(com, cfg.fitness)[0]) / s.trial_s,
+            "mujoco_heading_deg": _heading_deg(com[0]),
+            "mujoco_timestep_s": MUJOCO_TIMESTEP_S}
 
 
 def replay_run(source: str | Path, out: str | Path | None = None, **kw) -> Path:

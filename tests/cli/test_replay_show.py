@@ -132,3 +132,17 @@ def test_set_reaches_any_config_field_on_evolve_and_replay(tmp_path, tiny_config
     assert json.loads((tmp_path / "free" / "replay.json").read_text())["recorded_fitness"] is None
     r = runner.invoke(app, ["replay", str(out), "--set", "snake.radius=1"])
     assert r.exit_code == 2 and "snake.radius: Extra inputs are not permitted" in r.output
+
+
+def test_replay_beside_mujoco(tmp_path, tiny_config):
+    import pytest
+
+    pytest.importorskip("mujoco")
+    run = _run(tmp_path, tiny_config)
+    r = runner.invoke(app, ["replay", str(run), "--no-gif", "--mujoco", "--damage", "2"])
+    assert r.exit_code == 0, r.output
+    rep = json.loads((run / "replay" / "replay.json").read_text())
+    assert rep["mujoco_timestep_s"] == 1e-4 and -180 <= rep["mujoco_heading_deg"] <= 180
+    # fitness 100 = twice the body length (1.5 m) in the trial (20 steps of 50 ms here)
+    assert rep["mujoco_fitness"] == pytest.approx(100 * rep["mujoco_speed_m_s"] * 1.0 / 3.0)
+    assert rep["mujoco_speed_m_s"] > 0 and "this engine's fitness is" in r.output

@@ -10,9 +10,9 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository root, for bench/
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository root, for bench.vs_mujoco
 
-from bench.mujoco_snake import build_mjcf, build_model, simulate_mujoco
+from snakewarp.mujoco_twin import build_mjcf, build_model, simulate_mujoco
 from bench.vs_mujoco import Motion, compare, heading_diff, motion, speed_ranks
 from snakewarp.gaits import sidewinding, zero
 from snakewarp.snake import SnakeConfig
@@ -144,7 +144,7 @@ def test_evolved_gaits_cross_check_reads_every_run_under_a_directory(tmp_path) -
 
 
 def test_rolling_resistance_and_noslip_reach_the_mujoco_model() -> None:
-    from bench.mujoco_snake import MujocoSnakeOptions
+    from snakewarp.mujoco_twin import MujocoSnakeOptions
 
     free = build_model(SNAKE, timestep=TIMESTEP)
     assert set(free.geom_condim) == {3}
@@ -156,7 +156,7 @@ def test_rolling_resistance_and_noslip_reach_the_mujoco_model() -> None:
 
 
 def test_self_friction_acts_between_spheres_only() -> None:
-    from bench.mujoco_snake import MujocoSnakeOptions
+    from snakewarp.mujoco_twin import MujocoSnakeOptions
 
     model = build_model(SNAKE, timestep=TIMESTEP, options=MujocoSnakeOptions(self_friction=0.0))
     floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
@@ -165,3 +165,15 @@ def test_self_friction_acts_between_spheres_only() -> None:
     assert model.geom_friction[sphere, 0] == pytest.approx(1e-5)
     with pytest.raises(ValueError, match="self_friction above friction_dynamic"):
         build_model(SNAKE, timestep=TIMESTEP, options=MujocoSnakeOptions(self_friction=0.9))
+
+
+def test_dead_joints_are_limp_in_mujoco() -> None:
+    from snakewarp.mujoco_twin import MujocoSnakeOptions
+
+    model = build_model(SNAKE, timestep=TIMESTEP, options=MujocoSnakeOptions(dead_joints=(0, 5)))
+    kp = model.actuator_gainprm[:, 0].reshape(SNAKE.n_joints, 2)
+    assert (kp[[0, 5]] == 0).all() and (kp[[1, 2, 3, 4]] > 0).all()
+    # a fully dead snake driven by a sidewinding table does not travel
+    dead = MujocoSnakeOptions(dead_joints=tuple(range(SNAKE.n_joints)))
+    com = simulate_mujoco(sidewinding(SNAKE)[None], SNAKE, timestep=TIMESTEP, options=dead)
+    assert np.linalg.norm(com[0, -1, :2] - com[0, 0, :2]) < 0.01

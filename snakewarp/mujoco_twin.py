@@ -83,6 +83,8 @@ class MujocoSnakeOptions:
         against the ground and the boxes). MuJoCo combines two geoms' coefficients by their
         maximum, so the spheres get this one and the floor and the boxes ``friction_dynamic``
         explicitly; MuJoCo clamps 0 to 1e-5.
+    dead_joints: joints whose two actuators are dead (kp = kv = 0: the joint is limp within its
+        limits), as ``simulate(dead_joints=...)`` and a run's ``damage``.
     """
 
     servo_kv_nms: float | None = None
@@ -91,6 +93,7 @@ class MujocoSnakeOptions:
     solver_iterations: int = 50
     noslip_iterations: int = 0
     self_friction: float | None = None
+    dead_joints: tuple[int, ...] = ()
 
 
 def servo_kv(
@@ -108,11 +111,11 @@ def _check_boxes(scene_boxes: np.ndarray | None) -> np.ndarray:
     boxes = np.asarray(scene_boxes, dtype=np.float64)
     if boxes.ndim != 3 or boxes.shape[1:] != (2, 3):
         raise ValueError(
-            f"bench/mujoco_snake.py: scene_boxes must be [n_boxes, 2, 3] (min, max corners), "
+            f"snakewarp.mujoco_twin: scene_boxes must be [n_boxes, 2, 3] (min, max corners), "
             f"got shape {boxes.shape}"
         )
     if np.any(boxes[:, 1] <= boxes[:, 0]):
-        raise ValueError("bench/mujoco_snake.py: scene_boxes need max corner > min corner")
+        raise ValueError("snakewarp.mujoco_twin: scene_boxes need max corner > min corner")
     return boxes
 
 
@@ -133,12 +136,12 @@ def build_mjcf(
     vertical, so ``data.ctrl[:] = angles[step].reshape(-1)`` for one ``[joints, 2]`` row.
     """
     if not timestep > 0:
-        raise ValueError(f"bench/mujoco_snake.py: timestep must be > 0, got {timestep}")
+        raise ValueError(f"snakewarp.mujoco_twin: timestep must be > 0, got {timestep}")
     boxes = _check_boxes(scene_boxes)
     n, r, mu = snake.n_segments, snake.radius_m, snake.friction_dynamic
     mu_self = mu if options.self_friction is None else max(options.self_friction, 1e-5)
     if mu_self > mu:
-        raise ValueError("bench/mujoco_snake.py: self_friction above friction_dynamic cannot "
+        raise ValueError("snakewarp.mujoco_twin: self_friction above friction_dynamic cannot "
                          "be modelled (MuJoCo takes the larger of two geoms' coefficients)")
     # the floor's and the boxes' own coefficient, so that a lower one on the spheres acts
     # between spheres only
@@ -209,7 +212,9 @@ def build_mjcf(
     for j in range(snake.n_joints):
         for tag in ("h", "v"):
             lines.append(
-                f'    <position name="a{j}{tag}" joint="j{j}{tag}" kp="{_f(kp)}" kv="{_f(kv)}" '
+                f'    <position name="a{j}{tag}" joint="j{j}{tag}" '
+                f'kp="{_f(0.0 if j in options.dead_joints else kp)}" '
+                f'kv="{_f(0.0 if j in options.dead_joints else kv)}" '
                 f'ctrlrange="{_f(-lim)} {_f(lim)}" forcerange="{_f(-snake.max_torque_nm)} '
                 f'{_f(snake.max_torque_nm)}"/>'
             )
@@ -234,7 +239,7 @@ def _substeps(snake: SnakeConfig, timestep: float) -> int:
     nstep = round(snake.dt_control_s / timestep)
     if nstep < 1 or abs(nstep * timestep - snake.dt_control_s) > 1e-9 * snake.dt_control_s + 1e-12:
         raise ValueError(
-            f"bench/mujoco_snake.py: dt_control_s={snake.dt_control_s} is not a whole number of "
+            f"snakewarp.mujoco_twin: dt_control_s={snake.dt_control_s} is not a whole number of "
             f"timesteps of {timestep} s"
         )
     return nstep
@@ -244,7 +249,7 @@ def _check_angles(angles: np.ndarray, snake: SnakeConfig) -> np.ndarray:
     a = np.asarray(angles, dtype=np.float64)
     if a.ndim != 4 or a.shape[2:] != (snake.n_joints, 2):
         raise ValueError(
-            f"bench/mujoco_snake.py: angles must be [pop, steps, {snake.n_joints}, 2], "
+            f"snakewarp.mujoco_twin: angles must be [pop, steps, {snake.n_joints}, 2], "
             f"got shape {a.shape}"
         )
     # As snakewarp's controller does: non-finite to 0, then clamp to the joint limits.
@@ -282,7 +287,7 @@ def simulate_mujoco(
 
     if record not in ("com", "segments"):
         raise ValueError(
-            f"bench/mujoco_snake.py: record must be 'com' or 'segments', got {record!r}"
+            f"snakewarp.mujoco_twin: record must be 'com' or 'segments', got {record!r}"
         )
     a = _check_angles(angles, snake)
     pop, steps = a.shape[:2]
@@ -379,7 +384,7 @@ class _MujocoWarpBatch:
         a = _check_angles(angles, self.snake).astype(np.float32)
         pop, steps = a.shape[:2]
         if pop != self.n_worlds:
-            raise ValueError(f"bench/mujoco_snake.py: expected {self.n_worlds} worlds, got {pop}")
+            raise ValueError(f"snakewarp.mujoco_twin: expected {self.n_worlds} worlds, got {pop}")
         com = np.empty((pop, steps + 1, 3))
         with wp.ScopedDevice(self.device):
             mjw.reset_data(self.m, self.d)
