@@ -189,6 +189,22 @@ def fuzz(table: Table, n: int, work: Path) -> None:
         text, bad = _summary(c, ("valid", "ConfigError"))
         table.add("config YAML", f"`load_config`, {kind}", sum(c.values()), text, bad)
 
+    # scene files (--scene FILE.yaml)
+    by_kind = defaultdict(Counter)
+
+    def load_scene_text(text):
+        p = work / "scene.yaml"
+        p.write_text(text, encoding="utf-8")
+        return hk.check_scene(p)
+
+    counts, slowest, failures = _run_strategy(hk.scene_document(), n,
+                                              _counted(by_kind, load_scene_text))
+    for kind, c in sorted(by_kind.items()):
+        text, bad = _summary(c, ("valid", "ConfigError"))
+        table.add("scene file", f"`--scene FILE`, {kind}", sum(c.values()), text, bad)
+    table.add("scene file", "slowest fuzzed scene file", n, f"{slowest * 1e3:.1f} ms")
+    table.notes += [f"scene file failure: {f}" for f in failures]
+
     bomb = "".join(f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}" if i else "lol"] * 9) + "]\n"
                    for i in range(9))
     specials = {

@@ -261,7 +261,8 @@ GP_FIELDS = list(lpcsg.GPConfig.model_fields)
 SNAKE_FIELDS = ["n_segments", "radius_m", "mass_kg", "joint_limit_rad", "max_torque_nm",
                 "servo_gain_per_s", "friction_static", "friction_dynamic", "restitution",
                 "gravity_m_s2", "dt_control_s", "n_steps", "substeps", "solver_iterations"]
-TOP_FIELDS = ["gp", "snake", "scene", "scene_seed", "fitness", "damage", "seed", "device"]
+TOP_FIELDS = ["gp", "snake", "scene", "scene_seed", "scene_boxes", "fitness", "damage", "seed",
+              "device"]
 
 _scalars = st.one_of(
     st.none(), st.booleans(), st.integers(-10, 400), st.integers(-2**70, 2**70),
@@ -321,6 +322,77 @@ def config_document(draw) -> tuple[str, str]:
     else:
         text = draw(st.text(max_size=300))
     return kind, text
+
+
+_corner = st.one_of(st.lists(st.one_of(st.floats(-3, 3), st.floats(allow_nan=True,
+                                                                 allow_infinity=True),
+                                       st.integers(-5, 5), st.sampled_from(["1", "x", None])),
+                              min_size=0, max_size=4), _scalars)
+_xyz = st.lists(st.floats(-5, 5), min_size=3, max_size=3)
+_real_box = st.builds(lambda lo, size: {"min": lo, "max": [a + b for a, b in zip(lo, size)]},
+                      _xyz, st.lists(st.floats(0, 2), min_size=3, max_size=3))
+_box = st.one_of(_real_box, _real_box, st.fixed_dictionaries({"min": _corner, "max": _corner}),
+                 st.dictionaries(st.sampled_from(["min", "max", "colour", "size"]), _corner,
+                                 max_size=3), _values)
+VALID_SCENE = "boxes:\n  - {min: [0.5, -1, 0], max: [0.6, 1, 0.1]}\n  - {min: [-1, 0, 0], max: [1, 0.2, 0.05]}\n"
+
+
+@st.composite
+def scene_document(draw) -> tuple[str, str]:
+    """(kind, YAML text) of a scene file: a mapping of boxes with random corners, a damaged
+    valid file, YAML pieces or random text."""
+    import yaml
+
+    kind = draw(st.sampled_from(["real-boxes", "boxes", "mutated-valid", "pieces",
+                                 "random-text"]))
+    if kind == "real-boxes":
+        text = yaml.safe_dump({"boxes": draw(st.lists(_real_box, min_size=1, max_size=6))})
+    elif kind == "boxes":
+        doc = {"boxes": draw(st.one_of(st.lists(_box, max_size=4), _values))}
+        if draw(st.integers(0, 5)) == 0:
+            doc[draw(st.text(min_size=1, max_size=6))] = draw(_values)
+        text = yaml.safe_dump(doc, default_flow_style=draw(st.sampled_from([None, True, False])))
+    elif kind == "mutated-valid":
+        text = VALID_SCENE
+        for _ in range(draw(st.integers(1, 4))):
+            i = draw(st.integers(0, len(text)))
+            if draw(st.booleans()):
+                text = text[:i] + draw(st.sampled_from(YAML_PIECES)) + text[i:]
+            else:
+                text = text[:i] + text[i + draw(st.integers(1, 8)):]
+    elif kind == "pieces":
+        text = "".join(draw(st.lists(st.sampled_from(YAML_PIECES + ["boxes", "min", "max"]),
+                                     max_size=50)))
+    else:
+        text = draw(st.text(max_size=300))
+    return kind, text
+
+
+def check_scene(path: Path) -> str:
+    """'valid' or 'ConfigError'; AssertionError if ``scene_overrides`` breaks its contract (a
+    custom scene of real boxes, or a ConfigError naming the file and then a line or a field)."""
+    import yaml
+
+    from snakewarp.config import ConfigError, EvolveConfig, merge, scene_overrides
+
+    try:
+        over = scene_overrides(str(path))
+    except ConfigError as e:
+        msg = str(e)
+        assert msg.startswith(str(path)), msg
+        rest = msg[len(str(path)):]
+        if re.match(r"(:\d+:\d+)?: not valid YAML", rest) or rest.startswith(
+                ": a scene file is a mapping"):
+            return "ConfigError"
+        named = _keys(yaml.safe_load(path.read_text())) | {"boxes", "(top level)"}
+        assert any(f": {k}" in rest or f"; {k}" in rest for k in named), \
+            f"ConfigError names no field: {msg!r}"
+        return "ConfigError"
+    cfg = merge(EvolveConfig(), over)  # the boxes make a valid custom scene
+    assert cfg.scene == "custom" and cfg.scene_boxes
+    for b in cfg.scene_boxes:
+        assert all(lo <= hi and abs(lo) <= 1e4 and abs(hi) <= 1e4 for lo, hi in zip(b.min, b.max))
+    return "valid"
 
 
 #: Explicit scalar tags whose constructors raise IndexError/KeyError/ValueError/AttributeError

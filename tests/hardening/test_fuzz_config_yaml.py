@@ -11,12 +11,14 @@ from hardkit import (
     DEADLINE_MS,
     FUZZ_EXAMPLES,
     check_config,
+    check_scene,
     config_document,
     config_mapping,
+    scene_document,
 )
 from hypothesis import HealthCheck, given, settings
 
-from snakewarp.config import ConfigError, load_config
+from snakewarp.config import ConfigError, load_config, scene_overrides
 
 FUZZ = settings(max_examples=FUZZ_EXAMPLES, deadline=DEADLINE_MS, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
@@ -131,3 +133,21 @@ def test_non_ascii_device_number_is_refused(tmp_path):
     p.write_text('device: "cuda:\u0663"\n', encoding="utf-8")
     with pytest.raises(ConfigError, match="device"):
         load_config(p)
+
+
+@FUZZ
+@given(scene_document())
+def test_random_scene_files(tmp_path, kind_text):
+    _, text = kind_text
+    p = tmp_path / "scene.yaml"
+    p.write_text(text, encoding="utf-8")
+    check_scene(p)
+
+
+def test_scene_alias_bomb_is_refused_quickly(tmp_path):
+    p = tmp_path / "scene.yaml"
+    p.write_text(YAML_BOMB.replace("l8:", "boxes:"))
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError):
+        scene_overrides(str(p))
+    assert time.perf_counter() - t0 < 1.0
