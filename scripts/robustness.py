@@ -227,8 +227,11 @@ def fuzz(table: Table, n: int, work: Path) -> None:
         outcome, seconds = _timed_call(lambda p=p: load_config(p))
         # a UTF-16 file is a valid YAML document (PyYAML decodes it); all others must be refused
         expected = ("accepted", "ConfigError") if name == "UTF-16 file" else ("ConfigError",)
+        # the time limits of tests/hardening: PyYAML needs ~1 s to reach the recursion limit
+        # of the deeply nested documents, so they get 5 s; every other input 1 s
+        limit = 5.0 if "deep" in name else 1.0
         table.add("config YAML", name, 1, f"{outcome} in {seconds * 1e3:.1f} ms",
-                  outcome not in expected or seconds > 1.0)
+                  outcome not in expected or seconds > limit)
 
     sources = hk.project_sources()
     hits = [f"{p.relative_to(hk.ROOT)}:{h}" for p in sources for h in hk.unsafe_loader_lines(p)]
