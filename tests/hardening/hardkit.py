@@ -299,6 +299,17 @@ VALID_YAML = ("seed: 3\nscene: flat\nfitness: any\ngp:\n  population_size: 12\n 
               "  max_generations: 4\n  variant: lms\nsnake:\n  n_steps: 20\n  radius_m: 0.05\n")
 
 
+def _mutated(draw, text: str) -> str:
+    """``text`` with 1-4 YAML pieces inserted or runs of up to 8 characters deleted."""
+    for _ in range(draw(st.integers(1, 4))):
+        i = draw(st.integers(0, len(text)))
+        if draw(st.booleans()):
+            text = text[:i] + draw(st.sampled_from(YAML_PIECES)) + text[i:]
+        else:
+            text = text[:i] + text[i + draw(st.integers(1, 8)):]
+    return text
+
+
 @st.composite
 def config_document(draw) -> tuple[str, str]:
     """(kind, YAML text): a dumped mapping, a damaged valid file, YAML pieces or random text."""
@@ -310,13 +321,7 @@ def config_document(draw) -> tuple[str, str]:
         text = yaml.safe_dump(draw(config_mapping()), default_flow_style=flow,
                               allow_unicode=draw(st.booleans()))
     elif kind == "mutated-valid":
-        text = VALID_YAML
-        for _ in range(draw(st.integers(1, 4))):
-            i = draw(st.integers(0, len(text)))
-            if draw(st.booleans()):
-                text = text[:i] + draw(st.sampled_from(YAML_PIECES)) + text[i:]
-            else:
-                text = text[:i] + text[i + draw(st.integers(1, 8)):]
+        text = _mutated(draw, VALID_YAML)
     elif kind == "pieces":
         text = "".join(draw(st.lists(st.sampled_from(YAML_PIECES), max_size=50)))
     else:
@@ -353,13 +358,7 @@ def scene_document(draw) -> tuple[str, str]:
             doc[draw(st.text(min_size=1, max_size=6))] = draw(_values)
         text = yaml.safe_dump(doc, default_flow_style=draw(st.sampled_from([None, True, False])))
     elif kind == "mutated-valid":
-        text = VALID_SCENE
-        for _ in range(draw(st.integers(1, 4))):
-            i = draw(st.integers(0, len(text)))
-            if draw(st.booleans()):
-                text = text[:i] + draw(st.sampled_from(YAML_PIECES)) + text[i:]
-            else:
-                text = text[:i] + text[i + draw(st.integers(1, 8)):]
+        text = _mutated(draw, VALID_SCENE)
     elif kind == "pieces":
         text = "".join(draw(st.lists(st.sampled_from(YAML_PIECES + ["boxes", "min", "max"]),
                                      max_size=50)))
