@@ -18,6 +18,11 @@ def _fail(message: str) -> None:
     raise typer.Exit(2)
 
 
+#: help of ``--set``, an option of evolve, experiment and replay
+SET_HELP = ("FIELD=VALUE: any config field by its dotted path, the value read as YAML (e.g. "
+            "snake.rolling_resistance_m=0.0001); repeatable")
+
+
 def _user_errors():
     """The exceptions that mean bad input or a bad run directory, reported without traceback."""
     import lpcsg
@@ -97,9 +102,7 @@ def evolve(
     device: Optional[str] = typer.Option(
         None, help="cpu (default, all cores), cuda:N, or cuda:N+cpu (GPU and host cores)"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvolveConfig fields"),
-    set_: Optional[list[str]] = typer.Option(
-        None, "--set", help="FIELD=VALUE: any config field by its dotted path, the value read "
-                            "as YAML (e.g. snake.rolling_resistance_m=0.0001); repeatable"),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
     out: Optional[Path] = typer.Option(None, help="run directory (default runs/evolve-...)"),
     replay: bool = typer.Option(True, help="write replay images of the best gait at the end"),
     plain: Optional[bool] = typer.Option(None, help="plain progress lines (default: if no tty)"),
@@ -178,9 +181,7 @@ def replay_cmd(
     gif: bool = typer.Option(True, help="write the animated GIF"),
     mujoco: bool = typer.Option(False, help="also run the table in MuJoCo (0.1 ms; needs the "
                                             "mujoco extra) and report its fitness beside"),
-    set_: Optional[list[str]] = typer.Option(
-        None, "--set", help="FIELD=VALUE: any config field by its dotted path, the value read "
-                            "as YAML (e.g. snake.rolling_resistance_m=0.0001); repeatable"),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
 ) -> None:
     """Re-simulate a gait: top/side views, Figure 10 trajectory, GIF, fitness as text."""
     try:
@@ -243,9 +244,7 @@ def experiment(
         None, help="local backend: deal runs over these devices, one worker each "
                    "(cuda:0,cuda:1,...; cpu may repeat)"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvolveConfig fields"),
-    set_: Optional[list[str]] = typer.Option(
-        None, "--set", help="FIELD=VALUE: any config field by its dotted path, the value read "
-                            "as YAML (e.g. snake.rolling_resistance_m=0.0001); repeatable"),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
     out: Optional[Path] = typer.Option(None, help="experiment directory (runs/<name>)"),
     resume: bool = typer.Option(False, help="continue an interrupted experiment"),
     backend: str = typer.Option("local", help="local (one process, batched) or ray"),
