@@ -334,13 +334,15 @@ def report_cmd(
     exp_dir: Path = typer.Argument(..., help="experiment directory"),
     fmt: str = typer.Option("md", "--format", help="md or html"),
     out: Optional[Path] = typer.Option(None, help="output folder (EXP_DIR/report)"),
+    mujoco: bool = typer.Option(False, help="also run every best-of-run gait in MuJoCo (needs "
+                                            "the mujoco extra) and tabulate its fitness there"),
 ) -> None:
     """Write the experiment's report: the paper's panels, a table beside the paper's values, CSV."""
     from snakewarp.report import write_report
 
     try:
-        typer.echo(f"report written to {write_report(exp_dir, out, fmt)}")
-    except _user_errors() as e:
+        typer.echo(f"report written to {write_report(exp_dir, out, fmt, mujoco=mujoco)}")
+    except (*_user_errors(), ImportError) as e:
         _fail(str(e))
 
 

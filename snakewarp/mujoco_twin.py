@@ -53,6 +53,7 @@ __all__ = [
     "MujocoSnakeOptions",
     "build_mjcf",
     "build_model",
+    "evaluate_in_mujoco",
     "mujoco_cpu_steps_per_s",
     "mujoco_warp_seconds_per_trial",
     "servo_kv",
@@ -309,6 +310,36 @@ def simulate_mujoco(
     if record == "segments":
         return segs
     return segs.mean(axis=2)  # equal sphere masses
+
+
+#: MuJoCo's step where a run's gaits are checked (``replay --mujoco``, ``report --mujoco``):
+#: the cross-check's (bench/vs_mujoco.py)
+CHECK_TIMESTEP_S = 1e-4
+
+
+def evaluate_in_mujoco(phenotypes: list[str], cfg, timestep: float = CHECK_TIMESTEP_S) -> dict:
+    """The phenotypes' trials in MuJoCo under a run's ``EvolveConfig`` (robot, scene, damage,
+    fitness kind): ``{"fitness", "speed_m_s", "heading_deg"}``, float64 arrays [n] (heading of
+    the final displacement, degrees from +x)."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        raise ImportError("checking gaits in MuJoCo needs the mujoco package: pip install "
+                          "'snakewarp[mujoco]'") from None
+    from snakewarp.controller import angle_table
+    from snakewarp.evaluate import SnakeEvaluator
+    from snakewarp.fitness import displacement, fitness
+
+    s = cfg.snake
+    ev = SnakeEvaluator.from_config(cfg)
+    boxes = ev.scene.boxes
+    com = simulate_mujoco(angle_table(list(phenotypes), s), s, timestep=timestep,
+                          scene_boxes=boxes if len(boxes) else None,
+                          options=MujocoSnakeOptions(dead_joints=tuple(ev.dead_joints)))
+    d = com[:, -1, :2] - com[:, 0, :2]
+    return {"fitness": fitness(com, s, cfg.fitness),
+            "speed_m_s": displacement(com, cfg.fitness) / s.trial_s,
+            "heading_deg": np.degrees(np.arctan2(d[:, 1], d[:, 0]))}
 
 
 def mujoco_cpu_steps_per_s(

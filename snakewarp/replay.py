@@ -11,7 +11,7 @@ import numpy as np
 import lpcsg
 from snakewarp.config import EvolveConfig, merge, scene_overrides, validate_config
 from snakewarp.evaluate import SnakeEvaluator
-from snakewarp.fitness import displacement, fitness
+from snakewarp.fitness import displacement
 from snakewarp.rundir import atomic_write, read_json
 
 
@@ -71,7 +71,13 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     dist = float(displacement(roll.com, cfg.fitness)[0])
     seg, com, boxes = roll.segments[0], roll.com[0], ev.scene.boxes
     s = cfg.snake
-    summary_mj = _mujoco_check(phen, cfg, ev, boxes) if mujoco else {}  # before any file
+    summary_mj = {}
+    if mujoco:  # before any file is written
+        from snakewarp.mujoco_twin import CHECK_TIMESTEP_S, evaluate_in_mujoco
+
+        mj = evaluate_in_mujoco([phen], cfg)
+        summary_mj = {f"mujoco_{k}": float(v[0]) for k, v in mj.items()}
+        summary_mj["mujoco_timestep_s"] = CHECK_TIMESTEP_S
     title = f"{cfg.scene}, fitness {fit:.1f} ({cfg.fitness})" + (
         f", {cfg.damage} dead joints" if cfg.damage else "")
     files = {k: str(v) for k, v in render.render_views(
@@ -121,7 +127,8 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         ratio = fit / summary["mujoco_fitness"] if summary["mujoco_fitness"] > 0 else float("inf")
         turn = (summary["mujoco_heading_deg"] - summary["heading_deg"] + 180.0) % 360.0 - 180.0
         lines.append(f"mujoco         {summary['mujoco_fitness']:.4f} (the same table in MuJoCo "
-                     f"at {1e3 * MUJOCO_TIMESTEP_S:g} ms: this engine's fitness is {ratio:.2f}x "
+                     f"at {1e3 * summary['mujoco_timestep_s']:g} ms: this engine's fitness is "
+                     f"{ratio:.2f}x "
                      f"its; heading {turn:+.0f} deg from this one's)")
     lines.append(f"servo torque   worst {summary['max_torque_ratio']:.2f}x its limit in a substep, "
                  f"{100 * summary['over_torque_share']:.2f} % of servo-substeps over 1.05x")
@@ -131,35 +138,11 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     return summary
 
 
-#: MuJoCo's step in ``replay(mujoco=True)``: the cross-check's (bench/vs_mujoco.py)
-MUJOCO_TIMESTEP_S = 1e-4
-
-
 def _heading_deg(com) -> float:
     """Direction of the final displacement of a centre-of-mass track [steps + 1, 3], degrees
     from +x."""
     d = com[-1, :2] - com[0, :2]
     return float(np.degrees(np.arctan2(d[1], d[0])))
-
-
-def _mujoco_check(phen: str, cfg: EvolveConfig, ev: SnakeEvaluator, boxes) -> dict:
-    """The phenotype's trial in MuJoCo: its fitness, speed and heading (replay.json fields)."""
-    try:
-        import mujoco  # noqa: F401
-    except ImportError:
-        raise ImportError("replay with MuJoCo needs the mujoco package: pip install "
-                          "'snakewarp[mujoco]'") from None
-    from snakewarp.controller import angle_table
-    from snakewarp.mujoco_twin import MujocoSnakeOptions, simulate_mujoco
-
-    s = cfg.snake
-    com = simulate_mujoco(angle_table([phen], s), s, timestep=MUJOCO_TIMESTEP_S,
-                          scene_boxes=boxes if len(boxes) else None,
-                          options=MujocoSnakeOptions(dead_joints=tuple(ev.dead_joints)))
-    return {"mujoco_fitness": float(fitness(com, s, cfg.fitness)[0]),
-            "mujoco_speed_m_s": float(displacement(com, cfg.fitness)[0]) / s.trial_s,
-            "mujoco_heading_deg": _heading_deg(com[0]),
-            "mujoco_timestep_s": MUJOCO_TIMESTEP_S}
 
 
 def replay_run(source: str | Path, out: str | Path | None = None, **kw) -> Path:

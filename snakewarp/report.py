@@ -746,11 +746,14 @@ def write_report(
     *,
     n_boot: int = 2000,
     seed: int = 0,
+    mujoco: bool = False,
 ) -> Path:
     """Write the report of the experiment in ``exp_dir``; returns the report file's path.
 
     ``fmt``: "md" (Markdown beside ``figures/``) or "html" (one file with images embedded).
-    ``n_boot`` bootstrap resamples drawn with ``numpy.random.default_rng(seed)``.
+    ``n_boot`` bootstrap resamples drawn with ``numpy.random.default_rng(seed)``. ``mujoco``:
+    also run every best-of-run gait in MuJoCo (``snakewarp.mujoco_twin``, the ``mujoco`` extra)
+    and tabulate its fitness there beside the run's (``csv/mujoco.csv``).
     """
     if fmt not in ("md", "html"):
         raise ValueError(f"unknown report format {fmt!r}; valid: md, html")
@@ -765,6 +768,8 @@ def write_report(
     for cs, rows in zip(analyses, rows_by_cond):
         _condition_section(doc, cs, rows, out)
     csvs = _write_csvs(out / "csv", analyses, rows_by_cond)
+    if mujoco:
+        csvs.append(_mujoco_section(doc, analyses, out / "csv" / "mujoco.csv"))
     _method_section(doc, n_boot, seed)
     doc.h(2, "Data")
     doc.links(csvs)
@@ -860,6 +865,38 @@ def _condition_section(doc: _Doc, cs: ConditionStats, rows: list[Comparison], ou
             paths.append(dest)
             captions.append(f"{r.name}: {p.stem}")
         doc.images(paths, captions)
+
+
+def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path) -> Path:
+    """Every finished run's best-of-run gait in MuJoCo beside the fitness the run recorded."""
+    import lpcsg
+    from snakewarp.mujoco_twin import CHECK_TIMESTEP_S, evaluate_in_mujoco
+    from snakewarp.replay import load_genotype
+
+    doc.h(2, "Best-of-run gaits in MuJoCo")
+    doc.p(f"Each finished run's best-of-run gait, its angle table run in MuJoCo (the same robot, "
+          f"scene and damage; {1e3 * CHECK_TIMESTEP_S:g} ms step; `snakewarp.mujoco_twin`). A "
+          "ratio far above 1 means the gait uses something this engine rewards and MuJoCo does "
+          "not (physics README, \"Evolved gaits\").")
+    rows, csv_rows = [], []
+    for cs in analyses:
+        for r in cs.condition.runs:
+            if not r.done:
+                continue
+            g = load_genotype(r.path)
+            mj = evaluate_in_mujoco([lpcsg.phenotype(g.tree)], g.cfg)
+            here, there = float(g.recorded_fitness), float(mj["fitness"][0])
+            ratio = here / there if there > 0 else math.inf
+            label = f"{cs.condition.name}/{r.name}" if cs.condition.name else r.name
+            rows.append([label, f"{here:.2f}", f"{there:.2f}", f"{ratio:.2f}"])
+            csv_rows.append([label, here, there, ratio, float(mj["heading_deg"][0])])
+    doc.table(["run", "fitness (run)", "fitness in MuJoCo", "ratio"], rows)
+    if csv_rows:
+        ratios = sorted(row[3] for row in csv_rows)
+        doc.p(f"Median ratio {ratios[len(ratios) // 2]:.2f} over {len(ratios)} gaits "
+              f"(range {ratios[0]:.2f}-{ratios[-1]:.2f}).")
+    return _write_csv(path, ["run", "fitness", "mujoco_fitness", "ratio", "mujoco_heading_deg"],
+                      csv_rows)
 
 
 def _figures(doc: _Doc, cs: ConditionStats, figs: Path) -> None:

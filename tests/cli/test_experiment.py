@@ -138,3 +138,21 @@ def test_set_reaches_every_run_of_an_experiment(tmp_path, tiny_config):
         assert json.loads((run / "config.json").read_text())["snake"]["substeps"] == 7
     r = _experiment("fig5-any", tmp_path / "y", tiny_config, "--set", "snake.substeps=0")
     assert r.exit_code == 2 and "snake.substeps" in r.output
+
+
+def test_report_runs_the_best_gaits_in_mujoco(fig5, tmp_path):
+    import csv
+
+    pytest.importorskip("mujoco")
+    out, _ = fig5
+    r = runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "rep"), "--mujoco"])
+    assert r.exit_code == 0, r.output
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "## Best-of-run gaits in MuJoCo" in text and "Median ratio" in text
+    with (tmp_path / "rep" / "csv" / "mujoco.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert sorted(row["run"] for row in rows) == sorted(
+        p.name for p in (out / "runs").iterdir())
+    for row in rows:
+        ratio = float(row["fitness"]) / float(row["mujoco_fitness"])
+        assert float(row["ratio"]) == pytest.approx(ratio)
