@@ -29,3 +29,10 @@ def fitness(com: np.ndarray, snake: SnakeConfig, kind: str = "any") -> np.ndarra
     """Fitness [pop]: 100 * displacement / (2 * body length); NaN tracks score 0."""
     f = 100.0 * displacement(com, kind) / (2.0 * snake.body_length_m)
     return np.nan_to_num(f, nan=0.0, posinf=0.0, neginf=0.0)
+
+
+def heading_deg(com: np.ndarray) -> np.ndarray:
+    """Direction [pop] of the final horizontal displacement of tracks ``com`` [pop, T, 3], in
+    degrees from +x (counterclockwise seen from above)."""
+    d = np.asarray(com, dtype=np.float64)[:, -1, :2] - np.asarray(com, dtype=np.float64)[:, 0, :2]
+    return np.degrees(np.arctan2(d[:, 1], d[:, 0]))

@@ -328,7 +328,7 @@ def evaluate_in_mujoco(phenotypes: list[str], cfg, timestep: float = CHECK_TIMES
                           "'snakewarp[mujoco]'") from None
     from snakewarp.controller import angle_table
     from snakewarp.evaluate import SnakeEvaluator
-    from snakewarp.fitness import displacement, fitness
+    from snakewarp.fitness import displacement, fitness, heading_deg
 
     s = cfg.snake
     ev = SnakeEvaluator.from_config(cfg)
@@ -336,10 +336,9 @@ def evaluate_in_mujoco(phenotypes: list[str], cfg, timestep: float = CHECK_TIMES
     com = simulate_mujoco(angle_table(list(phenotypes), s), s, timestep=timestep,
                           scene_boxes=boxes if len(boxes) else None,
                           options=MujocoSnakeOptions(dead_joints=tuple(ev.dead_joints)))
-    d = com[:, -1, :2] - com[:, 0, :2]
     return {"fitness": fitness(com, s, cfg.fitness),
             "speed_m_s": displacement(com, cfg.fitness) / s.trial_s,
-            "heading_deg": np.degrees(np.arctan2(d[:, 1], d[:, 0]))}
+            "heading_deg": heading_deg(com)}
 
 
 def mujoco_cpu_steps_per_s(

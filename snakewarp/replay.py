@@ -6,12 +6,10 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 import lpcsg
 from snakewarp.config import EvolveConfig, merge, scene_overrides, validate_config
 from snakewarp.evaluate import SnakeEvaluator
-from snakewarp.fitness import displacement
+from snakewarp.fitness import displacement, heading_deg
 from snakewarp.rundir import atomic_write, read_json
 
 
@@ -101,7 +99,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         "source": str(genotype.source), "phenotype": phen, "scene": cfg.scene,
         "damage": cfg.damage, "fitness_kind": cfg.fitness, "fitness": fit,
         "displacement_m": dist, "trial_s": s.n_steps * s.dt_control_s,
-        "speed_m_s": dist / (s.n_steps * s.dt_control_s), "heading_deg": _heading_deg(com),
+        "speed_m_s": dist / (s.n_steps * s.dt_control_s), "heading_deg": float(heading_deg(roll.com)[0]),
         "ensemble_fitness": ensemble, "fitness_replicas": cfg.fitness_replicas,
         "recorded_fitness": genotype.recorded_fitness if same_conditions else None,
         # how physical the trial was: see Rollout and snakewarp/physics/README.md
@@ -136,13 +134,6 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
                  f"overlap {1000 * summary['max_penetration_m']:.1f} mm")
     atomic_write(out / "fitness.txt", "\n".join(lines) + "\n")
     return summary
-
-
-def _heading_deg(com) -> float:
-    """Direction of the final displacement of a centre-of-mass track [steps + 1, 3], degrees
-    from +x."""
-    d = com[-1, :2] - com[0, :2]
-    return float(np.degrees(np.arctan2(d[1], d[0])))
 
 
 def replay_run(source: str | Path, out: str | Path | None = None, **kw) -> Path:
