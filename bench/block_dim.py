@@ -38,16 +38,24 @@ def candidates(pop: int, sm_count: int) -> list[int]:
     return sorted(powers | {sim.cuda_block_dim(pop, sm_count), per_sm})
 
 
-def precompile(block_dims: list[int], device: str) -> None:
-    """Build every block-size variant of the physics module at once, one process each."""
+def precompile(shapes: list[tuple[int, int]], device: str) -> None:
+    """Build every (lanes, block size) variant of the physics kernel at once, one process each."""
     code = (
-        "import sys, warp as wp; wp.config.quiet = True; import snakewarp.physics._kernels; "
-        f"wp.load_module('snakewarp.physics._kernels', device='{device}', "
-        "block_dim=int(sys.argv[1]))"
+        "import sys, warp as wp; wp.config.quiet = True; "
+        "from snakewarp.physics._kernels import simulate_kernel; "
+        f"wp.load_module(simulate_kernel(int(sys.argv[1])).module, device='{device}', "
+        "block_dim=int(sys.argv[2]))"
     )
-    procs = [subprocess.Popen([sys.executable, "-c", code, str(b)]) for b in block_dims]
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(lanes), str(b)])
+             for lanes, b in shapes]
     for p in procs:
         p.wait()
+
+
+def launch_shape(pop: int, sm_count: int) -> tuple[int, int]:
+    """(lanes, block size) that ``simulate`` picks for ``pop`` snakes by default."""
+    lanes = sim.cuda_lanes(pop, sm_count)
+    return (lanes, lanes) if lanes > 1 else (1, sim.cuda_block_dim(pop, sm_count))
 
 
 def warm_up(device: str, max_pop: int) -> float:
@@ -62,7 +70,7 @@ def warm_up(device: str, max_pop: int) -> float:
     for part in device.split("+"):
         dev = wp.get_device(part)
         if not dev.is_cpu:
-            shapes = {sim.cuda_block_dim(n, dev.sm_count) for n in range(1, max_pop + 1)}
+            shapes = {launch_shape(n, dev.sm_count) for n in range(1, max_pop + 1)}
             precompile(sorted(shapes), part)
         sim.simulate(np.zeros((1, 1, snake.n_joints, 2), np.float32), snake, device=part)
     return time.perf_counter() - t0
@@ -70,7 +78,7 @@ def warm_up(device: str, max_pop: int) -> float:
 
 def time_trial(tables, snake: SnakeConfig, device: str, block_dim: int, layout: str) -> float:
     sim._LAYOUT = layout
-    return time_snakewarp(tables, snake, device, block_dim=block_dim)[0]
+    return time_snakewarp(tables, snake, device, block_dim=block_dim, lanes=1)[0]
 
 
 def main() -> None:
@@ -87,7 +95,7 @@ def main() -> None:
     snake = SnakeConfig(n_steps=args.steps)
     plan = {pop: candidates(pop, dev.sm_count) for pop in args.pops}
     t0 = time.perf_counter()
-    precompile(sorted({b for bs in plan.values() for b in bs}), args.device)
+    precompile(sorted({(1, b) for bs in plan.values() for b in bs}), args.device)
     print(f"{dev.name}, {dev.sm_count} SMs; {args.steps} control steps x {snake.substeps} "
           f"substeps per trial; variants compiled in {time.perf_counter() - t0:.0f} s")
     print(f"{'pop':>6s} {'block':>5s} {'layout':>11s} {'s/trial':>8s} {'x default':>9s}")

@@ -8,6 +8,7 @@
 #                                    # what the sweep cap costs a launch
 #   bash bench/device_run.sh scale   # the largest population, CPU/CUDA agreement, evolution
 #                                    # and Fig. 5 on the GPU alone, compile options
+#   bash bench/device_run.sh lanes   # threads per snake: speed and bit-identity (race check)
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -51,9 +52,13 @@ import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
   step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
 }
+lanes() {
+  step lanes python3 bench/lanes.py --pops 200 1000 4000 --lanes 1 8 16 32
+}
 case "${1:-all}" in
   all) speed; scale ;;
   speed) speed ;;
   scale) scale ;;
+  lanes) lanes ;;
 esac
 cat "$OUT/log.txt"

@@ -1,4 +1,5 @@
-"""Warp kernel: the Snakebot as substepped XPBD rigid spheres, one thread per snake.
+"""Warp kernel: the Snakebot as substepped XPBD rigid spheres, one thread (or one block of
+``lanes`` threads, ``simulate_kernel``) per snake.
 
 Every thread simulates one snake for the whole trial, looping over control steps and substeps.
 Body state lives in that snake's rows of scratch arrays ``[pop, ...]`` (~20 kB per snake, hot in
@@ -506,499 +507,577 @@ def box_contact(c: wp.vec3, r: float, lo: wp.vec3, hi: wp.vec3) -> wp.vec4:
     return wp.vec4(n[0], n[1], n[2], r + best)
 
 
-@wp.kernel
-def simulate_snakes(
-    angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
-    dead: wp.array(dtype=int),  # [joints] 1 = actuators dead (limp)
-    box_lo: wp.array(dtype=wp.vec3),  # [n_boxes] min corners (m)
-    box_hi: wp.array(dtype=wp.vec3),  # [n_boxes] max corners (m)
-    n_boxes: int,
-    n_seg: int,
-    n_steps: int,
-    substeps: int,
-    sweeps: int,  # most active-set sweeps of the joint solve per substep
-    radius: float,
-    mass: float,
-    limit: float,
-    tau_max: float,
-    gain: float,
-    mu_s: float,
-    mu_d: float,
-    restitution: float,
-    mu_roll: float,  # rolling resistance length (m); 0: spheres roll freely
-    gravity: float,
-    dt_control: float,
-    drop_height: float,
-    record_segments: int,
-    offset: int,
-    # scratch state [pop, n_seg]
-    xs: wp.array2d(dtype=wp.vec3),
-    qs: wp.array2d(dtype=wp.quat),
-    vs: wp.array2d(dtype=wp.vec3),
-    ws: wp.array2d(dtype=wp.vec3),
-    xps: wp.array2d(dtype=wp.vec3),
-    qps: wp.array2d(dtype=wp.quat),
-    lam_acc: wp.array2d(dtype=float),  # [pop, 2 * joints] motor lambda this substep
-    # held contacts [pop, 2 * n_seg]: slot 2i the deepest static contact (ground, boxes) of body i,
-    # b_f[2i] = 1 while it holds the body, b_f[2i+1] = 1 while it also sticks (static friction)
-    b_n: wp.array2d(dtype=wp.vec3),  # normal, pointing at body i
-    b_f: wp.array2d(dtype=float),  # held / sticking flags
-    b_pen: wp.array2d(dtype=float),  # its depth
-    b_ci: wp.array2d(dtype=int),  # its index in the contact list
-    b_ll: wp.array2d(dtype=wp.mat33),  # [pop, n_seg] inverse mass in the joint solve: linear,
-    b_la: wp.array2d(dtype=wp.mat33),  # linear-angular coupling,
-    b_aa: wp.array2d(dtype=wp.mat33),  # angular (``held_inverse_mass``)
-    # scratch of the chain solve [pop, joints]
-    j_ra: wp.array2d(dtype=wp.vec3),  # attachment offsets of the joint's two bodies
-    j_rb: wp.array2d(dtype=wp.vec3),
-    j_g: wp.array2d(dtype=wp.mat33),  # gradients of (twist, horizontal, vertical)
-    j_d: wp.array2d(dtype=wp.spatial_matrix),
-    j_b: wp.array2d(dtype=wp.spatial_matrix),
-    j_l: wp.array2d(dtype=wp.spatial_matrix),  # Cholesky factors of the eliminated blocks
-    j_x: wp.array2d(dtype=wp.spatial_matrix),  # L_{j-1}^-1 B_j
-    j_c: wp.array2d(dtype=wp.spatial_vector),
-    j_y: wp.array2d(dtype=wp.spatial_vector),
-    j_lam: wp.array2d(dtype=wp.spatial_vector),
-    j_mask: wp.array2d(dtype=wp.spatial_vector),
-    j_fix: wp.array2d(dtype=wp.spatial_vector),
-    j_ang: wp.array2d(dtype=wp.vec2),
-    j_kind: wp.array2d(dtype=wp.vec2),
-    j_sat: wp.array2d(dtype=wp.vec2),  # sign of a motor saturated in the last substep, or 0
-    # scratch contacts [pop, n_seg * CONTACTS_PER_SEGMENT]
-    c_a: wp.array2d(dtype=int),
-    c_b: wp.array2d(dtype=int),
-    c_n: wp.array2d(dtype=wp.vec3),
-    c_lam: wp.array2d(dtype=float),
-    c_vn: wp.array2d(dtype=float),
-    c_pen: wp.array2d(dtype=float),
-    # outputs
-    com: wp.array2d(dtype=wp.vec3),  # [pop, steps+1]
-    segs: wp.array3d(dtype=wp.vec3),  # [pop, steps+1, n_seg] when record_segments
-    energy: wp.array2d(dtype=float),  # [pop, steps+1] J
-    max_pen: wp.array(dtype=float),  # [pop] m
-    max_excess: wp.array(dtype=float),  # [pop] rad
-    max_speed: wp.array(dtype=float),  # [pop] m/s
-    torque: wp.array2d(dtype=float),  # [pop, 2]: worst servo impulse / (tau_max h), share over
-):
-    s = wp.tid() + offset
-    h = dt_control / float(substeps)
-    inv_h = 1.0 / h
-    inv_m = 1.0 / mass
-    inertia = 0.4 * mass * radius * radius
-    inv_i = 1.0 / inertia
-    n_joints = n_seg - 1
-    cap = n_seg * CONTACTS_PER_SEGMENT
-    ez = wp.vec3(0.0, 0.0, 1.0)
-    # generalised inverse masses of a point on the surface for a tangential / any direction
-    w_tan = inv_m + radius * radius * inv_i
-    lam_motor_max = tau_max * h * h
-    rest_v = 2.0 * gravity * h  # below this approach speed contacts do not bounce
-    two_r = 2.0 * radius
+def simulate_kernel(lanes: int) -> wp.Kernel:
+    """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
-    for i in range(n_seg):
-        xs[s, i] = wp.vec3((0.5 * float(n_seg - 1) - float(i)) * two_r, 0.0, radius + drop_height)
-        qs[s, i] = wp.quat_identity()
-        vs[s, i] = wp.vec3(0.0)
-        ws[s, i] = wp.vec3(0.0)
+    ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
+    start to end, any number of snakes per block. ``lanes > 1`` (GPU launches of few snakes,
+    which leave most of a warp idle): a block of ``lanes`` threads shares one snake. The loops
+    over segments or joints whose iterations are independent are spread over the lanes (lane
+    ``l`` takes ``l, l + lanes, ...``), the Gauss-Seidel parts (contact lists, the recursions of
+    the block factorisation, self contacts, the velocity pass) run on lane 0, and a block
+    barrier separates the phases. Every value is computed by the same operations in the same
+    order whatever ``lanes`` is, so the results are bit-identical (tests check this on the CPU,
+    whose fibres run a block's lanes one after another between barriers). Launch it on
+    ``dim=[pop, lanes]`` with ``block_dim=lanes``.
+    """
+    return _KERNELS.get(lanes) or _KERNELS.setdefault(lanes, _make_kernel(lanes))
 
-    pen_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-    excess_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-    speed_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-    torque_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-    n_servo = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-    servo_over = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
 
-    for step in range(n_steps + 1):
-        # ---- diagnostics and recording at the control-step boundary
-        csum = wp.vec3(0.0)
-        e_sum = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-        for i in range(n_seg):
-            x = xs[s, i]
-            v = vs[s, i]
-            w = ws[s, i]
-            csum = csum + x
-            e_sum = (
-                e_sum
-                + 0.5 * mass * wp.dot(v, v)
-                + 0.5 * inertia * wp.dot(w, w)
-                + mass * gravity * x[2]
-            )
-            speed_worst = wp.max(speed_worst, wp.length(v))
-            pen_worst = wp.max(pen_worst, radius - x[2])
-            for k in range(n_boxes):
-                bc = box_contact(x, radius, box_lo[k], box_hi[k])
-                pen_worst = wp.max(pen_worst, bc[3])
-            for k in range(i + 3, n_seg):
-                pen_worst = wp.max(pen_worst, two_r - wp.length(x - xs[s, k]))
-            if record_segments != 0:
-                segs[s, step, i] = x
-        com[s, step] = csum / float(n_seg)
-        energy[s, step] = e_sum
-        for j in range(n_joints):
-            ang = joint_angles(qs[s, j], qs[s, j + 1])
-            excess_worst = wp.max(excess_worst, wp.abs(ang[0]) - limit)
-            excess_worst = wp.max(excess_worst, wp.abs(ang[1]) - limit)
-        if step == n_steps:
-            break
+_KERNELS: dict[int, wp.Kernel] = {}
 
-        for sub in range(substeps):
-            # ---- predict
-            lo = wp.vec3(1.0e30)
-            hi = wp.vec3(-1.0e30)
-            for i in range(n_seg):
-                xps[s, i] = xs[s, i]
-                qps[s, i] = qs[s, i]
-                v = vs[s, i] - wp.vec3(0.0, 0.0, gravity * h)
-                vs[s, i] = v
-                x = xs[s, i] + v * h
-                xs[s, i] = x
-                qs[s, i] = rotate_by(qs[s, i], ws[s, i] * h)
-                lo = wp.min(lo, x)
-                hi = wp.max(hi, x)
-            lo = lo - wp.vec3(radius)
-            hi = hi + wp.vec3(radius)
 
-            # ---- contacts, position pass. Each body remembers its deepest static contact (ground or
-            # box): the chain solve below may not move it along that normal, nor slide its contact
-            # point while static friction holds, so joints and contacts do not fight. Self contacts
-            # are not held: holding each of the two bodies in space would make the contact an
-            # external anchor, through which the servos pushed the snake along (energy from nowhere).
-            nc = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-            for i in range(2 * n_seg):
-                b_f[s, i] = 0.0
-                b_pen[s, i] = 0.0
-            for i in range(n_seg):
-                x = xs[s, i]
-                pen = radius - x[2]
-                if pen > 0.0 and nc < cap:
-                    static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam, c_pen,
-                                   c_vn, s, i, nc, ez, pen, radius, mass)
-                    nc += 1
-            for k in range(n_boxes):
-                blo = box_lo[k]
-                bhi = box_hi[k]
-                if blo[0] > hi[0] or blo[1] > hi[1] or blo[2] > hi[2]:
-                    continue
-                if bhi[0] < lo[0] or bhi[1] < lo[1] or bhi[2] < lo[2]:
-                    continue
+def _make_kernel(lanes: int) -> wp.Kernel:
+    coop = lanes > 1
+
+    @wp.kernel(name=f"simulate_snakes_{lanes}", module="unique" if coop else None,
+               enable_backward=False)
+    def simulate_snakes(
+        angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
+        dead: wp.array(dtype=int),  # [joints] 1 = actuators dead (limp)
+        box_lo: wp.array(dtype=wp.vec3),  # [n_boxes] min corners (m)
+        box_hi: wp.array(dtype=wp.vec3),  # [n_boxes] max corners (m)
+        n_boxes: int,
+        n_seg: int,
+        n_steps: int,
+        substeps: int,
+        sweeps: int,  # most active-set sweeps of the joint solve per substep
+        radius: float,
+        mass: float,
+        limit: float,
+        tau_max: float,
+        gain: float,
+        mu_s: float,
+        mu_d: float,
+        restitution: float,
+        mu_roll: float,  # rolling resistance length (m); 0: spheres roll freely
+        gravity: float,
+        dt_control: float,
+        drop_height: float,
+        record_segments: int,
+        offset: int,
+        # scratch state [pop, n_seg]
+        xs: wp.array2d(dtype=wp.vec3),
+        qs: wp.array2d(dtype=wp.quat),
+        vs: wp.array2d(dtype=wp.vec3),
+        ws: wp.array2d(dtype=wp.vec3),
+        xps: wp.array2d(dtype=wp.vec3),
+        qps: wp.array2d(dtype=wp.quat),
+        lam_acc: wp.array2d(dtype=float),  # [pop, 2 * joints] motor lambda this substep
+        # held contacts [pop, 2 * n_seg]: slot 2i the deepest static contact (ground, boxes) of
+        # body i, b_f[2i] = 1 while it holds the body, b_f[2i+1] = 1 while it also sticks
+        b_n: wp.array2d(dtype=wp.vec3),  # normal, pointing at body i
+        b_f: wp.array2d(dtype=float),  # held / sticking flags
+        b_pen: wp.array2d(dtype=float),  # its depth
+        b_ci: wp.array2d(dtype=int),  # its index in the contact list
+        b_ll: wp.array2d(dtype=wp.mat33),  # [pop, n_seg] inverse mass in the joint solve: linear,
+        b_la: wp.array2d(dtype=wp.mat33),  # linear-angular coupling,
+        b_aa: wp.array2d(dtype=wp.mat33),  # angular (``held_inverse_mass``)
+        b_rel: wp.array2d(dtype=int),  # [pop, n_seg] 1 = its contact let go in this sweep
+        # scratch of the chain solve [pop, joints]
+        j_ra: wp.array2d(dtype=wp.vec3),  # attachment offsets of the joint's two bodies
+        j_rb: wp.array2d(dtype=wp.vec3),
+        j_g: wp.array2d(dtype=wp.mat33),  # gradients of (twist, horizontal, vertical)
+        j_d: wp.array2d(dtype=wp.spatial_matrix),
+        j_b: wp.array2d(dtype=wp.spatial_matrix),
+        j_l: wp.array2d(dtype=wp.spatial_matrix),  # Cholesky factors of the eliminated blocks
+        j_x: wp.array2d(dtype=wp.spatial_matrix),  # L_{j-1}^-1 B_j
+        j_dm: wp.array2d(dtype=wp.spatial_matrix),  # D_j and B_j with the active rows only
+        j_bm: wp.array2d(dtype=wp.spatial_matrix),
+        j_rhs: wp.array2d(dtype=wp.spatial_vector),  # right-hand side before the elimination
+        j_c: wp.array2d(dtype=wp.spatial_vector),
+        j_y: wp.array2d(dtype=wp.spatial_vector),
+        j_lam: wp.array2d(dtype=wp.spatial_vector),
+        j_mask: wp.array2d(dtype=wp.spatial_vector),
+        j_fix: wp.array2d(dtype=wp.spatial_vector),
+        j_ang: wp.array2d(dtype=wp.vec2),
+        j_kind: wp.array2d(dtype=wp.vec2),
+        j_sat: wp.array2d(dtype=wp.vec2),  # sign of a motor saturated in the last substep, or 0
+        j_chg: wp.array2d(dtype=int),  # 1 = its active set changed in this sweep
+        # scratch contacts [pop, n_seg * CONTACTS_PER_SEGMENT]
+        c_a: wp.array2d(dtype=int),
+        c_b: wp.array2d(dtype=int),
+        c_n: wp.array2d(dtype=wp.vec3),
+        c_lam: wp.array2d(dtype=float),
+        c_vn: wp.array2d(dtype=float),
+        c_pen: wp.array2d(dtype=float),
+        # outputs
+        com: wp.array2d(dtype=wp.vec3),  # [pop, steps+1]
+        segs: wp.array3d(dtype=wp.vec3),  # [pop, steps+1, n_seg] when record_segments
+        energy: wp.array2d(dtype=float),  # [pop, steps+1] J
+        max_pen: wp.array(dtype=float),  # [pop] m
+        max_excess: wp.array(dtype=float),  # [pop] rad
+        max_speed: wp.array(dtype=float),  # [pop] m/s
+        torque: wp.array2d(dtype=float),  # [pop, 2]: worst servo impulse / (tau_max h), share over
+    ):
+        s, lane = wp.tid()
+        s = s + offset
+        if wp.static(coop):
+            bar = wp.tile_zeros(shape=1, dtype=int, storage="shared")
+        h = dt_control / float(substeps)
+        inv_h = 1.0 / h
+        inv_m = 1.0 / mass
+        inertia = 0.4 * mass * radius * radius
+        inv_i = 1.0 / inertia
+        n_joints = n_seg - 1
+        cap = n_seg * CONTACTS_PER_SEGMENT
+        ez = wp.vec3(0.0, 0.0, 1.0)
+        # generalised inverse masses of a point on the surface for a tangential / any direction
+        w_tan = inv_m + radius * radius * inv_i
+        lam_motor_max = tau_max * h * h
+        rest_v = 2.0 * gravity * h  # below this approach speed contacts do not bounce
+        two_r = 2.0 * radius
+
+        for i in range(lane, n_seg, wp.static(lanes)):
+            xs[s, i] = wp.vec3((0.5 * float(n_seg - 1) - float(i)) * two_r, 0.0, radius + drop_height)
+            qs[s, i] = wp.quat_identity()
+            vs[s, i] = wp.vec3(0.0)
+            ws[s, i] = wp.vec3(0.0)
+
+        pen_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        excess_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        speed_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        torque_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        n_servo = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        servo_over = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        nc = int(0)  # noqa: UP018, RUF046 (contacts this substep; counted on lane 0)
+
+        for step in range(n_steps + 1):
+            if wp.static(coop):
+                wp.tile_scatter_masked(bar, 0, 0, False)
+            # ---- diagnostics and recording at the control-step boundary
+            if lane == 0:
+                csum = wp.vec3(0.0)
+                e_sum = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
                 for i in range(n_seg):
                     x = xs[s, i]
-                    bc = box_contact(x, radius, blo, bhi)
-                    pen = bc[3]
-                    if pen > 0.0 and nc < cap:
-                        static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
-                                       c_pen, c_vn, s, i, nc, wp.vec3(bc[0], bc[1], bc[2]), pen,
-                                       radius, mass)
-                        nc += 1
-            # ---- joints: attachment, twist, motors and limits of the whole chain, solved directly
-            for j in range(n_joints * 2):
-                lam_acc[s, j] = 0.0
-            for j in range(n_joints):
-                a = j
-                b = j + 1
-                qa = qs[s, a]
-                qb = qs[s, b]
-                ra = wp.quat_rotate(qa, wp.vec3(-radius, 0.0, 0.0))
-                rb = wp.quat_rotate(qb, wp.vec3(radius, 0.0, 0.0))
-                att = (xs[s, a] + ra) - (xs[s, b] + rb)
-                ang3 = cardan_angles(qa, qb)
-                g = cardan_rows(qa, ang3)
-                ang = wp.vec2(ang3[0], ang3[1])
-                c = wp.spatial_vector(att[0], att[1], att[2], ang3[2], 0.0, 0.0)
-                mask = wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 0.0, 0.0)
-                fix = wp.spatial_vector()
-                kind = wp.vec2(KIND_FREE, KIND_FREE)
-                if dead[j] == 0:
-                    # ODE-style motor: joint speed gain*(desired - angle at substep start)
-                    ang0 = joint_angles(qps[s, a], qps[s, b])
-                    sat = j_sat[s, j]
-                    for k in range(2):
-                        desired = clamp_angle(angles[s, step, j, k], limit)
-                        target = wp.clamp(ang0[k] + gain * (desired - ang0[k]) * h, -limit, limit)
-                        c[4 + k] = ang[k] - target
-                        if sat[k] != 0.0:
-                            # saturated in the last substep: start from full torque
-                            kind[k] = KIND_FORCE
-                            fix[4 + k] = sat[k] * lam_motor_max
-                        else:
-                            mask[4 + k] = 1.0
-                            kind[k] = KIND_MOTOR
-                else:
-                    for k in range(2):
-                        if wp.abs(ang[k]) > limit:
-                            c[4 + k] = ang[k] - wp.sign(ang[k]) * limit
-                            mask[4 + k] = 1.0
-                            kind[k] = KIND_LIMIT
-                j_ra[s, j] = ra
-                j_rb[s, j] = rb
-                # rows in the order of the constraint vector: twist, horizontal, vertical
-                j_g[s, j] = wp.matrix_from_rows(
-                    wp.vec3(g[2, 0], g[2, 1], g[2, 2]),
-                    wp.vec3(g[0, 0], g[0, 1], g[0, 2]),
-                    wp.vec3(g[1, 0], g[1, 1], g[1, 2]),
-                )
-                j_c[s, j] = c
-                j_mask[s, j] = mask
-                j_fix[s, j] = fix
-                j_ang[s, j] = ang
-                j_kind[s, j] = kind
-            # J W J^T; a body held by a contact cannot move along its normal, and while the contact
-            # sticks its contact point cannot slide (released below when static friction cannot
-            # supply the tangential reaction)
-            for i in range(n_seg):
-                if mu_s > 0.0:
-                    b_f[s, 2 * i + 1] = b_f[s, 2 * i]
-                held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan)
-            for j in range(n_joints):
-                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
-            start = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-            for sweep in range(sweeps):
-                # block Cholesky of the tridiagonal J W J^T dlam = -C, from joint `start` on
-                # (rows before it are unchanged); rows that are free or force-limited are
-                # identity rows carrying their fixed lambda
-                for j in range(start, n_joints):
-                    m = j_mask[s, j]
-                    f = j_fix[s, j]
-                    af = mul_servo(j_d[s, j], f, 0)
-                    if j > 0:
-                        af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
-                    if j < n_joints - 1:
-                        af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
-                    rhs = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
-                    dm = mask_sym(j_d[s, j], m)
-                    if j > 0:
-                        xm = lower_solve_mat(
-                            j_l[s, j - 1], mask_rows_cols(j_b[s, j], j_mask[s, j - 1], m)
-                        )
-                        j_x[s, j] = xm
-                        dm = gram_minus(dm, xm)
-                        rhs = rhs - wp.transpose(xm) @ j_y[s, j - 1]
-                    lj = cholesky66(dm)
-                    j_l[s, j] = lj
-                    j_y[s, j] = lower_solve(lj, rhs)
-                lam_next = wp.spatial_vector()
-                for jj in range(n_joints):
-                    j = n_joints - 1 - jj
-                    y = j_y[s, j]
-                    if j < n_joints - 1:
-                        y = y - j_x[s, j + 1] @ lam_next
-                    lam_next = upper_solve(j_l[s, j], y)
-                    j_lam[s, j] = lam_next
-                if sweep == sweeps - 1:
-                    break
-                # active set: motor torque limits, then angle limits of unpowered axes
-                start = n_joints
+                    v = vs[s, i]
+                    w = ws[s, i]
+                    csum = csum + x
+                    e_sum = (
+                        e_sum
+                        + 0.5 * mass * wp.dot(v, v)
+                        + 0.5 * inertia * wp.dot(w, w)
+                        + mass * gravity * x[2]
+                    )
+                    speed_worst = wp.max(speed_worst, wp.length(v))
+                    pen_worst = wp.max(pen_worst, radius - x[2])
+                    for k in range(n_boxes):
+                        bc = box_contact(x, radius, box_lo[k], box_hi[k])
+                        pen_worst = wp.max(pen_worst, bc[3])
+                    for k in range(i + 3, n_seg):
+                        pen_worst = wp.max(pen_worst, two_r - wp.length(x - xs[s, k]))
+                    if record_segments != 0:
+                        segs[s, step, i] = x
+                com[s, step] = csum / float(n_seg)
+                energy[s, step] = e_sum
                 for j in range(n_joints):
-                    lam = j_lam[s, j]
-                    kind = j_kind[s, j]
-                    mask = j_mask[s, j]
-                    fix = j_fix[s, j]
-                    c = j_c[s, j]
-                    ang = j_ang[s, j]
-                    # the servo rows of J W J^T lambda: how far the solve moves each angle
-                    dc = servo_rows(j_d[s, j], lam, 0)
-                    if j > 0:
-                        dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
-                    if j < n_joints - 1:
-                        dc = dc + servo_rows(j_b[s, j + 1], j_lam[s, j + 1], 0)
-                    changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                    for k in range(2):
-                        row = 4 + k
-                        if kind[k] == KIND_MOTOR:
-                            acc = lam_acc[s, 2 * j + k]
-                            if wp.abs(acc + lam[row]) > lam_motor_max:
+                    ang = joint_angles(qs[s, j], qs[s, j + 1])
+                    excess_worst = wp.max(excess_worst, wp.abs(ang[0]) - limit)
+                    excess_worst = wp.max(excess_worst, wp.abs(ang[1]) - limit)
+            if step == n_steps:
+                break
+            if wp.static(coop):
+                wp.tile_scatter_masked(bar, 0, 0, False)
+
+            for sub in range(substeps):
+                # ---- predict
+                for i in range(lane, n_seg, wp.static(lanes)):
+                    xps[s, i] = xs[s, i]
+                    qps[s, i] = qs[s, i]
+                    v = vs[s, i] - wp.vec3(0.0, 0.0, gravity * h)
+                    vs[s, i] = v
+                    xs[s, i] = xs[s, i] + v * h
+                    qs[s, i] = rotate_by(qs[s, i], ws[s, i] * h)
+                if wp.static(coop):
+                    wp.tile_scatter_masked(bar, 0, 0, False)
+
+                # ---- contacts, position pass. Each body remembers its deepest static contact
+                # (ground or box): the chain solve below may not move it along that normal, nor
+                # slide its contact point while static friction holds, so joints and contacts do
+                # not fight. Self contacts are not held: holding each of the two bodies in space
+                # would make the contact an external anchor, through which the servos pushed the
+                # snake along (energy from nowhere).
+                if lane == 0:
+                    lo = wp.vec3(1.0e30)
+                    hi = wp.vec3(-1.0e30)
+                    for i in range(n_seg):
+                        lo = wp.min(lo, xs[s, i])
+                        hi = wp.max(hi, xs[s, i])
+                    lo = lo - wp.vec3(radius)
+                    hi = hi + wp.vec3(radius)
+                    nc = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                    for i in range(2 * n_seg):
+                        b_f[s, i] = 0.0
+                        b_pen[s, i] = 0.0
+                    for i in range(n_seg):
+                        x = xs[s, i]
+                        pen = radius - x[2]
+                        if pen > 0.0 and nc < cap:
+                            static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
+                                           c_pen, c_vn, s, i, nc, ez, pen, radius, mass)
+                            nc += 1
+                    for k in range(n_boxes):
+                        blo = box_lo[k]
+                        bhi = box_hi[k]
+                        if blo[0] > hi[0] or blo[1] > hi[1] or blo[2] > hi[2]:
+                            continue
+                        if bhi[0] < lo[0] or bhi[1] < lo[1] or bhi[2] < lo[2]:
+                            continue
+                        for i in range(n_seg):
+                            x = xs[s, i]
+                            bc = box_contact(x, radius, blo, bhi)
+                            pen = bc[3]
+                            if pen > 0.0 and nc < cap:
+                                static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n,
+                                               c_lam, c_pen, c_vn, s, i, nc,
+                                               wp.vec3(bc[0], bc[1], bc[2]), pen, radius, mass)
+                                nc += 1
+                if wp.static(coop):
+                    wp.tile_scatter_masked(bar, 0, 0, False)
+                # ---- joints: attachment, twist, motors and limits of the whole chain, solved
+                # directly
+                for j in range(lane, n_joints, wp.static(lanes)):
+                    lam_acc[s, 2 * j] = 0.0
+                    lam_acc[s, 2 * j + 1] = 0.0
+                    a = j
+                    b = j + 1
+                    qa = qs[s, a]
+                    qb = qs[s, b]
+                    ra = wp.quat_rotate(qa, wp.vec3(-radius, 0.0, 0.0))
+                    rb = wp.quat_rotate(qb, wp.vec3(radius, 0.0, 0.0))
+                    att = (xs[s, a] + ra) - (xs[s, b] + rb)
+                    ang3 = cardan_angles(qa, qb)
+                    g = cardan_rows(qa, ang3)
+                    ang = wp.vec2(ang3[0], ang3[1])
+                    c = wp.spatial_vector(att[0], att[1], att[2], ang3[2], 0.0, 0.0)
+                    mask = wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 0.0, 0.0)
+                    fix = wp.spatial_vector()
+                    kind = wp.vec2(KIND_FREE, KIND_FREE)
+                    if dead[j] == 0:
+                        # ODE-style motor: joint speed gain*(desired - angle at substep start)
+                        ang0 = joint_angles(qps[s, a], qps[s, b])
+                        sat = j_sat[s, j]
+                        for k in range(2):
+                            desired = clamp_angle(angles[s, step, j, k], limit)
+                            target = wp.clamp(ang0[k] + gain * (desired - ang0[k]) * h, -limit,
+                                              limit)
+                            c[4 + k] = ang[k] - target
+                            if sat[k] != 0.0:
+                                # saturated in the last substep: start from full torque
                                 kind[k] = KIND_FORCE
-                                mask[row] = 0.0
-                                fix[row] = wp.sign(acc + lam[row]) * lam_motor_max - acc
-                                changed = 1
-                        elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
-                            # full torque would carry the joint past its servo target
-                            kind[k] = KIND_MOTOR
-                            mask[row] = 1.0
-                            fix[row] = 0.0
-                            changed = 1
-                        elif kind[k] != KIND_LIMIT:
-                            pred = ang[k] + dc[k]
-                            if wp.abs(pred) > limit:
+                                fix[4 + k] = sat[k] * lam_motor_max
+                            else:
+                                mask[4 + k] = 1.0
+                                kind[k] = KIND_MOTOR
+                    else:
+                        for k in range(2):
+                            if wp.abs(ang[k]) > limit:
+                                c[4 + k] = ang[k] - wp.sign(ang[k]) * limit
+                                mask[4 + k] = 1.0
                                 kind[k] = KIND_LIMIT
+                    j_ra[s, j] = ra
+                    j_rb[s, j] = rb
+                    # rows in the order of the constraint vector: twist, horizontal, vertical
+                    j_g[s, j] = wp.matrix_from_rows(
+                        wp.vec3(g[2, 0], g[2, 1], g[2, 2]),
+                        wp.vec3(g[0, 0], g[0, 1], g[0, 2]),
+                        wp.vec3(g[1, 0], g[1, 1], g[1, 2]),
+                    )
+                    j_c[s, j] = c
+                    j_mask[s, j] = mask
+                    j_fix[s, j] = fix
+                    j_ang[s, j] = ang
+                    j_kind[s, j] = kind
+                # J W J^T; a body held by a contact cannot move along its normal, and while the
+                # contact sticks its contact point cannot slide (released below when static
+                # friction cannot supply the tangential reaction)
+                for i in range(lane, n_seg, wp.static(lanes)):
+                    if mu_s > 0.0:
+                        b_f[s, 2 * i + 1] = b_f[s, 2 * i]
+                    held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan)
+                if wp.static(coop):
+                    wp.tile_scatter_masked(bar, 0, 0, False)
+                for j in range(lane, n_joints, wp.static(lanes)):
+                    chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
+                if wp.static(coop):
+                    wp.tile_scatter_masked(bar, 0, 0, False)
+                start = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                for sweep in range(sweeps):
+                    # block Cholesky of the tridiagonal J W J^T dlam = -C, from joint `start` on
+                    # (rows before it are unchanged); rows that are free or force-limited are
+                    # identity rows carrying their fixed lambda. First each joint's own terms ...
+                    for j in range(start + lane, n_joints, wp.static(lanes)):
+                        m = j_mask[s, j]
+                        f = j_fix[s, j]
+                        af = mul_servo(j_d[s, j], f, 0)
+                        if j > 0:
+                            af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
+                            j_bm[s, j] = mask_rows_cols(j_b[s, j], j_mask[s, j - 1], m)
+                        if j < n_joints - 1:
+                            af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
+                        j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
+                        j_dm[s, j] = mask_sym(j_d[s, j], m)
+                    if wp.static(coop):
+                        wp.tile_scatter_masked(bar, 0, 0, False)
+                    # ... then the recursions along the chain
+                    if lane == 0:
+                        for j in range(start, n_joints):
+                            dm = j_dm[s, j]
+                            rhs = j_rhs[s, j]
+                            if j > 0:
+                                xm = lower_solve_mat(j_l[s, j - 1], j_bm[s, j])
+                                j_x[s, j] = xm
+                                dm = gram_minus(dm, xm)
+                                rhs = rhs - wp.transpose(xm) @ j_y[s, j - 1]
+                            lj = cholesky66(dm)
+                            j_l[s, j] = lj
+                            j_y[s, j] = lower_solve(lj, rhs)
+                        lam_next = wp.spatial_vector()
+                        for jj in range(n_joints):
+                            j = n_joints - 1 - jj
+                            y = j_y[s, j]
+                            if j < n_joints - 1:
+                                y = y - j_x[s, j + 1] @ lam_next
+                            lam_next = upper_solve(j_l[s, j], y)
+                            j_lam[s, j] = lam_next
+                    if wp.static(coop):
+                        wp.tile_scatter_masked(bar, 0, 0, False)
+                    if sweep == sweeps - 1:
+                        break
+                    # active set: motor torque limits, then angle limits of unpowered axes
+                    for j in range(lane, n_joints, wp.static(lanes)):
+                        lam = j_lam[s, j]
+                        kind = j_kind[s, j]
+                        mask = j_mask[s, j]
+                        fix = j_fix[s, j]
+                        c = j_c[s, j]
+                        ang = j_ang[s, j]
+                        # the servo rows of J W J^T lambda: how far the solve moves each angle
+                        dc = servo_rows(j_d[s, j], lam, 0)
+                        if j > 0:
+                            dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
+                        if j < n_joints - 1:
+                            dc = dc + servo_rows(j_b[s, j + 1], j_lam[s, j + 1], 0)
+                        changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                        for k in range(2):
+                            row = 4 + k
+                            if kind[k] == KIND_MOTOR:
+                                acc = lam_acc[s, 2 * j + k]
+                                if wp.abs(acc + lam[row]) > lam_motor_max:
+                                    kind[k] = KIND_FORCE
+                                    mask[row] = 0.0
+                                    fix[row] = wp.sign(acc + lam[row]) * lam_motor_max - acc
+                                    changed = 1
+                            elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
+                                # full torque would carry the joint past its servo target
+                                kind[k] = KIND_MOTOR
                                 mask[row] = 1.0
                                 fix[row] = 0.0
-                                c[row] = ang[k] - wp.sign(pred) * limit
                                 changed = 1
-                    if changed != 0:
-                        j_kind[s, j] = kind
-                        j_mask[s, j] = mask
-                        j_fix[s, j] = fix
-                        j_c[s, j] = c
-                        start = wp.min(start, wp.max(j - 1, 0))
-                # a contact that the joints would pull away from lets go; one whose tangential
-                # reaction exceeds the static cone slides (dynamic friction: velocity pass)
-                for i in range(n_seg):
-                    if b_f[s, 2 * i] > 0.0:
-                        pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                        lin = wp.vec3(pi[0], pi[1], pi[2])
-                        nrm = b_n[s, 2 * i]
-                        pn = wp.dot(lin, nrm)
+                            elif kind[k] != KIND_LIMIT:
+                                pred = ang[k] + dc[k]
+                                if wp.abs(pred) > limit:
+                                    kind[k] = KIND_LIMIT
+                                    mask[row] = 1.0
+                                    fix[row] = 0.0
+                                    c[row] = ang[k] - wp.sign(pred) * limit
+                                    changed = 1
+                        if changed != 0:
+                            j_kind[s, j] = kind
+                            j_mask[s, j] = mask
+                            j_fix[s, j] = fix
+                            j_c[s, j] = c
+                        j_chg[s, j] = changed
+                    # a contact that the joints would pull away from lets go; one whose
+                    # tangential reaction exceeds the static cone slides (dynamic friction:
+                    # velocity pass)
+                    for i in range(lane, n_seg, wp.static(lanes)):
                         released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                        if pn > 0.0:
-                            b_f[s, 2 * i] = 0.0
-                            b_f[s, 2 * i + 1] = 0.0
-                            released = 1
-                        elif b_f[s, 2 * i + 1] > 0.0:
-                            ang_i = wp.vec3(pi[3], pi[4], pi[5])
-                            rt = (
-                                inv_m * (lin - nrm * pn) + inv_i * wp.cross(ang_i, nrm * (-radius))
-                            ) / w_tan
-                            if wp.length(rt) > mu_s * (c_lam[s, b_ci[s, 2 * i]] - pn):
+                        if b_f[s, 2 * i] > 0.0:
+                            pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                            lin = wp.vec3(pi[0], pi[1], pi[2])
+                            nrm = b_n[s, 2 * i]
+                            pn = wp.dot(lin, nrm)
+                            if pn > 0.0:
+                                b_f[s, 2 * i] = 0.0
                                 b_f[s, 2 * i + 1] = 0.0
                                 released = 1
-                        if released != 0:
-                            held_inverse_mass(
-                                b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
-                            )
-                            if i > 0:
-                                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, i - 1)
-                            if i < n_joints:
-                                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, i)
-                            start = wp.min(start, wp.max(i - 1, 0))
-                if start == n_joints:
-                    break
-            for i in range(n_seg):
-                imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                lin = wp.vec3(imp[0], imp[1], imp[2])
-                ang_i = wp.vec3(imp[3], imp[4], imp[5])
-                # a held contact takes the normal push of the joints: it adds to its normal force
-                if b_f[s, 2 * i] > 0.0:
-                    ci = b_ci[s, 2 * i]
-                    c_lam[s, ci] = c_lam[s, ci] + wp.max(-wp.dot(lin, b_n[s, 2 * i]), 0.0)
-                la = b_la[s, i]
-                xs[s, i] = xs[s, i] + b_ll[s, i] @ lin + la @ ang_i
-                qs[s, i] = rotate_by(qs[s, i], wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
-            for j in range(n_joints):
-                lam = j_lam[s, j]
-                lam_acc[s, 2 * j] = lam_acc[s, 2 * j] + lam[4]
-                lam_acc[s, 2 * j + 1] = lam_acc[s, 2 * j + 1] + lam[5]
-                kind = j_kind[s, j]
-                sat = wp.vec2(0.0, 0.0)
-                for k in range(2):
-                    if kind[k] == KIND_FORCE:
-                        sat[k] = wp.sign(lam_acc[s, 2 * j + k])
-                    if kind[k] == KIND_MOTOR or kind[k] == KIND_FORCE:
-                        # the servo's impulse against its limit (above 1 only where the active
-                        # set did not settle within its sweeps)
-                        ratio = wp.abs(lam[4 + k]) / lam_motor_max
-                        torque_worst = wp.max(torque_worst, ratio)
-                        n_servo += 1.0
-                        if ratio > 1.05:
-                            servo_over += 1.0
-                j_sat[s, j] = sat
+                            elif b_f[s, 2 * i + 1] > 0.0:
+                                ang_i = wp.vec3(pi[3], pi[4], pi[5])
+                                rt = (
+                                    inv_m * (lin - nrm * pn)
+                                    + inv_i * wp.cross(ang_i, nrm * (-radius))
+                                ) / w_tan
+                                if wp.length(rt) > mu_s * (c_lam[s, b_ci[s, 2 * i]] - pn):
+                                    b_f[s, 2 * i + 1] = 0.0
+                                    released = 1
+                            if released != 0:
+                                held_inverse_mass(
+                                    b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
+                                )
+                        b_rel[s, i] = released
+                    if wp.static(coop):
+                        wp.tile_scatter_masked(bar, 0, 0, False)
+                    # the blocks of the joints at released bodies, and where to refactor from
+                    for j in range(lane, n_joints, wp.static(lanes)):
+                        if b_rel[s, j] + b_rel[s, j + 1] > 0:
+                            chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
+                    start = n_joints
+                    for j in range(n_joints):
+                        if j_chg[s, j] + b_rel[s, j] > 0:
+                            start = wp.min(start, wp.max(j - 1, 0))
+                    if b_rel[s, n_joints] > 0:
+                        start = wp.min(start, n_joints - 1)
+                    if wp.static(coop):
+                        wp.tile_scatter_masked(bar, 0, 0, False)
+                    if start == n_joints:
+                        break
+                for i in range(lane, n_seg, wp.static(lanes)):
+                    imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                    lin = wp.vec3(imp[0], imp[1], imp[2])
+                    ang_i = wp.vec3(imp[3], imp[4], imp[5])
+                    # a held contact takes the normal push of the joints: it adds to its normal
+                    # force
+                    if b_f[s, 2 * i] > 0.0:
+                        ci = b_ci[s, 2 * i]
+                        c_lam[s, ci] = c_lam[s, ci] + wp.max(-wp.dot(lin, b_n[s, 2 * i]), 0.0)
+                    la = b_la[s, i]
+                    xs[s, i] = xs[s, i] + b_ll[s, i] @ lin + la @ ang_i
+                    qs[s, i] = rotate_by(qs[s, i], wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
+                for j in range(lane, n_joints, wp.static(lanes)):
+                    lam = j_lam[s, j]
+                    lam_acc[s, 2 * j] = lam_acc[s, 2 * j] + lam[4]
+                    lam_acc[s, 2 * j + 1] = lam_acc[s, 2 * j + 1] + lam[5]
+                    kind = j_kind[s, j]
+                    sat = wp.vec2(0.0, 0.0)
+                    for k in range(2):
+                        if kind[k] == KIND_FORCE:
+                            sat[k] = wp.sign(lam_acc[s, 2 * j + k])
+                        if kind[k] == KIND_MOTOR or kind[k] == KIND_FORCE:
+                            # the servo's impulse against its limit (above 1 only where the
+                            # active set did not settle within its sweeps)
+                            ratio = wp.abs(lam[4 + k]) / lam_motor_max
+                            torque_worst = wp.max(torque_worst, ratio)
+                            n_servo += 1.0
+                            if ratio > 1.05:
+                                servo_over += 1.0
+                    j_sat[s, j] = sat
+                if wp.static(coop):
+                    wp.tile_scatter_masked(bar, 0, 0, False)
 
-            # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and opposite
-            for i in range(n_seg):
-                for k in range(i + 3, n_seg):
-                    xa = xs[s, i]
-                    xb = xs[s, k]
-                    dlt = xa - xb
-                    d2 = wp.dot(dlt, dlt)
-                    if d2 < two_r * two_r and d2 > 1.0e-12 and nc < cap:
-                        d = wp.sqrt(d2)
-                        n = dlt / d
-                        pen = two_r - d
+                # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and
+                # opposite
+                if lane == 0:
+                    for i in range(n_seg):
+                        for k in range(i + 3, n_seg):
+                            xa = xs[s, i]
+                            xb = xs[s, k]
+                            dlt = xa - xb
+                            d2 = wp.dot(dlt, dlt)
+                            if d2 < two_r * two_r and d2 > 1.0e-12 and nc < cap:
+                                d = wp.sqrt(d2)
+                                n = dlt / d
+                                pen = two_r - d
+                                ra = n * (-radius)
+                                rb = n * radius
+                                lam_n = pen * 0.5 * mass
+                                vrel = (vs[s, i] + wp.cross(ws[s, i], ra)) - (
+                                    vs[s, k] + wp.cross(ws[s, k], rb)
+                                )
+                                record_contact(c_a, c_b, c_n, c_lam, c_pen, c_vn, s, nc, i, k, n,
+                                               lam_n, pen, wp.dot(vrel, n))
+                                nc += 1
+                                xs[s, i] = xa + n * (0.5 * pen)
+                                xs[s, k] = xb - n * (0.5 * pen)
+                if wp.static(coop):
+                    wp.tile_scatter_masked(bar, 0, 0, False)
+
+                # ---- velocities from positions
+                for i in range(lane, n_seg, wp.static(lanes)):
+                    vs[s, i] = (xs[s, i] - xps[s, i]) * inv_h
+                    dq = qs[s, i] * wp.quat_inverse(qps[s, i])
+                    w = wp.vec3(dq[0], dq[1], dq[2]) * (2.0 * inv_h)
+                    if dq[3] < 0.0:
+                        w = -w
+                    ws[s, i] = w
+                if wp.static(coop):
+                    wp.tile_scatter_masked(bar, 0, 0, False)
+
+                # ---- velocity pass: dynamic friction and restitution
+                if lane == 0:
+                    for ci in range(nc):
+                        a = c_a[s, ci]
+                        b = c_b[s, ci]
+                        n = c_n[s, ci]
                         ra = n * (-radius)
                         rb = n * radius
-                        lam_n = pen * 0.5 * mass
-                        vrel = (vs[s, i] + wp.cross(ws[s, i], ra)) - (
-                            vs[s, k] + wp.cross(ws[s, k], rb)
-                        )
-                        record_contact(
-                            c_a,
-                            c_b,
-                            c_n,
-                            c_lam,
-                            c_pen,
-                            c_vn,
-                            s,
-                            nc,
-                            i,
-                            k,
-                            n,
-                            lam_n,
-                            pen,
-                            wp.dot(vrel, n),
-                        )
-                        nc += 1
-                        xs[s, i] = xa + n * (0.5 * pen)
-                        xs[s, k] = xb - n * (0.5 * pen)
-
-            # ---- velocities from positions
-            for i in range(n_seg):
-                vs[s, i] = (xs[s, i] - xps[s, i]) * inv_h
-                dq = qs[s, i] * wp.quat_inverse(qps[s, i])
-                w = wp.vec3(dq[0], dq[1], dq[2]) * (2.0 * inv_h)
-                if dq[3] < 0.0:
-                    w = -w
-                ws[s, i] = w
-
-            # ---- velocity pass: dynamic friction and restitution
-            for ci in range(nc):
-                a = c_a[s, ci]
-                b = c_b[s, ci]
-                n = c_n[s, ci]
-                ra = n * (-radius)
-                rb = n * radius
-                va = vs[s, a]
-                wa = ws[s, a]
-                vrel = va + wp.cross(wa, ra)
-                scale = float(1.0)  # static: one body  # noqa: UP018
-                vb = wp.vec3(0.0)
-                wb = wp.vec3(0.0)
-                if b >= 0:
-                    vb = vs[s, b]
-                    wb = ws[s, b]
-                    vrel = vrel - (vb + wp.cross(wb, rb))
-                    scale = 2.0
-                vn = wp.dot(vrel, n)
-                vt = vrel - n * vn
-                vtl = wp.length(vt)
-                p = wp.vec3(0.0)
-                if vtl > 1.0e-9:
-                    jt = vtl / (scale * w_tan)  # sticks if the static cone allows it
-                    if jt > mu_s * c_lam[s, ci] * inv_h:
-                        jt = wp.min(jt, mu_d * c_lam[s, ci] * inv_h)
-                    p = vt * (-jt / vtl)
-                vn_pre = c_vn[s, ci]
-                vn_target = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-                if vn_pre < -rest_v:
-                    vn_target = -restitution * vn_pre
-                dvn = vn_target - vn
-                if dvn < 0.0:
-                    # remove only the separation speed the penetration fix itself created
-                    dvn = -wp.min(-dvn, c_pen[s, ci] * inv_h)
-                p = p + n * (dvn / (scale * inv_m))
-                vs[s, a] = va + p * inv_m
-                wa = wa + wp.cross(ra, p) * inv_i
-                if b >= 0:
-                    vs[s, b] = vb - p * inv_m
-                    wb = wb - wp.cross(rb, p) * inv_i
-                if mu_roll > 0.0:
-                    # rolling resistance: an angular impulse against the relative rolling
-                    # (the tangential part of the relative spin), at most mu_r times the normal
-                    # impulse, never reversing it; spin about the normal stays free
-                    wrel = wa - wb
-                    wroll = wrel - n * wp.dot(wrel, n)
-                    wl = wp.length(wroll)
-                    if wl > 1.0e-9:
-                        lmag = wp.min(wl * inertia / scale, mu_roll * c_lam[s, ci] * inv_h)
-                        lr = wroll * (-lmag / wl)
-                        wa = wa + lr * inv_i
+                        va = vs[s, a]
+                        wa = ws[s, a]
+                        vrel = va + wp.cross(wa, ra)
+                        scale = float(1.0)  # static: one body  # noqa: UP018
+                        vb = wp.vec3(0.0)
+                        wb = wp.vec3(0.0)
                         if b >= 0:
-                            wb = wb - lr * inv_i
-                ws[s, a] = wa
-                if b >= 0:
-                    ws[s, b] = wb
+                            vb = vs[s, b]
+                            wb = ws[s, b]
+                            vrel = vrel - (vb + wp.cross(wb, rb))
+                            scale = 2.0
+                        vn = wp.dot(vrel, n)
+                        vt = vrel - n * vn
+                        vtl = wp.length(vt)
+                        p = wp.vec3(0.0)
+                        if vtl > 1.0e-9:
+                            jt = vtl / (scale * w_tan)  # sticks if the static cone allows it
+                            if jt > mu_s * c_lam[s, ci] * inv_h:
+                                jt = wp.min(jt, mu_d * c_lam[s, ci] * inv_h)
+                            p = vt * (-jt / vtl)
+                        vn_pre = c_vn[s, ci]
+                        vn_target = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+                        if vn_pre < -rest_v:
+                            vn_target = -restitution * vn_pre
+                        dvn = vn_target - vn
+                        if dvn < 0.0:
+                            # remove only the separation speed the penetration fix itself created
+                            dvn = -wp.min(-dvn, c_pen[s, ci] * inv_h)
+                        p = p + n * (dvn / (scale * inv_m))
+                        vs[s, a] = va + p * inv_m
+                        wa = wa + wp.cross(ra, p) * inv_i
+                        if b >= 0:
+                            vs[s, b] = vb - p * inv_m
+                            wb = wb - wp.cross(rb, p) * inv_i
+                        if mu_roll > 0.0:
+                            # rolling resistance: an angular impulse against the relative rolling
+                            # (the tangential part of the relative spin), at most mu_r times the
+                            # normal impulse, never reversing it; spin about the normal stays free
+                            wrel = wa - wb
+                            wroll = wrel - n * wp.dot(wrel, n)
+                            wl = wp.length(wroll)
+                            if wl > 1.0e-9:
+                                lmag = wp.min(wl * inertia / scale, mu_roll * c_lam[s, ci] * inv_h)
+                                lr = wroll * (-lmag / wl)
+                                wa = wa + lr * inv_i
+                                if b >= 0:
+                                    wb = wb - lr * inv_i
+                        ws[s, a] = wa
+                        if b >= 0:
+                            ws[s, b] = wb
+                if wp.static(coop):
+                    wp.tile_scatter_masked(bar, 0, 0, False)
 
-    max_pen[s] = pen_worst
-    max_excess[s] = excess_worst
-    max_speed[s] = speed_worst
-    torque[s, 0] = torque_worst
-    torque[s, 1] = servo_over / wp.max(n_servo, 1.0)
+        # servo statistics were gathered on every lane; the rest on lane 0
+        if wp.static(coop):
+            torque_worst = wp.tile_extract(wp.tile_max(wp.tile(torque_worst)), 0)
+            n_servo = wp.tile_extract(wp.tile_sum(wp.tile(n_servo)), 0)
+            servo_over = wp.tile_extract(wp.tile_sum(wp.tile(servo_over)), 0)
+        if lane == 0:
+            max_pen[s] = pen_worst
+            max_excess[s] = excess_worst
+            max_speed[s] = speed_worst
+            torque[s, 0] = torque_worst
+            torque[s, 1] = servo_over / wp.max(n_servo, 1.0)
+
+    return simulate_snakes
+
+
+simulate_snakes = simulate_kernel(1)

@@ -11,7 +11,7 @@ from typing import Literal
 import numpy as np
 import warp as wp
 
-from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, simulate_snakes
+from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, simulate_kernel
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
 
@@ -21,7 +21,7 @@ _LOCK = threading.Lock()
 #: scratch layout: "auto" (interleaved on CUDA, per snake on CPU), or forced "snake" /
 #: "interleaved" (tests check that both give the same result; bench/block_dim.py compares)
 _LAYOUT: Literal["auto", "snake", "interleaved"] = "auto"
-_LOADED: set[tuple[str, int | None]] = set()
+_LOADED: set[tuple[str, str, int | None]] = set()
 #: registers per thread of the kernel on sm_90 (cuobjdump -res-usage: 255), so at most
 #: 65536 / 255 threads per block
 MAX_BLOCK_DIM = 256
@@ -145,11 +145,23 @@ def check_device(device: str) -> None:
                              f"(Warp sees: {seen})") from None
 
 
-def _ensure_loaded(device: str, block_dim: int | None) -> None:
+def cuda_lanes(pop: int, sm_count: int) -> int:
+    """Threads per snake for ``pop`` snakes on a GPU of ``sm_count`` multiprocessors: ``COOP_LANES``
+    while every snake would have a warp to itself anyway (``cuda_block_dim`` gives 1 snake per
+    block), else 1."""
+    return COOP_LANES if pop <= SCHEDULERS_PER_SM * max(sm_count, 1) else 1
+
+
+#: threads that share a snake in a cooperative launch (``simulate_kernel``)
+COOP_LANES = 16
+
+
+def _ensure_loaded(kernel: wp.Kernel, device: str, block_dim: int | None) -> None:
     with _LOCK:
-        if (device, block_dim) not in _LOADED:
-            wp.load_module(module="snakewarp.physics._kernels", device=device, block_dim=block_dim)
-            _LOADED.add((device, block_dim))
+        key = (kernel.key, device, block_dim)
+        if key not in _LOADED:
+            wp.load_module(module=kernel.module, device=device, block_dim=block_dim)
+            _LOADED.add(key)
 
 
 def simulate(
@@ -162,6 +174,7 @@ def simulate(
     drop_height_m: float = 0.0,
     threads: int | None = None,
     block_dim: int | None = None,
+    lanes: int | None = None,
 ) -> Rollout:
     """Simulate a population of snakes for ``steps = angles.shape[1]`` control steps.
 
@@ -175,8 +188,13 @@ def simulate(
         a snake is faster than on one GPU thread).
     threads: host threads that share the host's snakes (default os.cpu_count(); one fewer in a
         hybrid launch, whose GPU is driven from a thread of its own).
-    block_dim: CUDA only, snakes per thread block (default ``cuda_block_dim``: spread over all
-        SMs). Each value is compiled once per process and cached on disk.
+    block_dim: CUDA only, snakes per thread block of a launch with one thread per snake (default
+        ``cuda_block_dim``: spread over all SMs). Each value is compiled once per process and
+        cached on disk.
+    lanes: threads per snake (default: 1 on the CPU, ``cuda_lanes`` on a GPU). Above 1 a block
+        of ``lanes`` threads shares each snake (``simulate_kernel``), with the same results bit
+        for bit; on the CPU that needs ``wp.config.enable_cpu_blocks`` (tests use it to check
+        the cooperative kernel).
     Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
     """
     snake = SnakeConfig() if snake is None else snake
@@ -202,10 +220,15 @@ def simulate(
     box_pad = boxes if n_boxes else np.zeros((1, 2, 3), np.float32)
     if block_dim is not None and not 1 <= int(block_dim) <= MAX_BLOCK_DIM:
         raise ValueError(f"simulate: block_dim must be in 1..{MAX_BLOCK_DIM}, got {block_dim}")
+    if lanes is not None and not 1 <= int(lanes) <= MAX_BLOCK_DIM:
+        raise ValueError(f"simulate: lanes must be in 1..{MAX_BLOCK_DIM}, got {lanes}")
+    if lanes is not None and lanes > 1 and block_dim is not None:
+        raise ValueError("simulate: block_dim (snakes per block) needs lanes=1, got "
+                         f"lanes={lanes}")
 
     def run(part: np.ndarray, on: str, n_threads: int | None) -> Rollout:
         return _launch(part, snake, dead, box_pad, n_boxes, on, record == "segments",
-                       float(drop_height_m), n_threads, block_dim)
+                       float(drop_height_m), n_threads, block_dim, lanes)
 
     check_device(device)
     parts = device.split("+")
@@ -253,16 +276,23 @@ def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Roll
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
             n_boxes: int, device: str, rec: bool, drop_height_m: float, threads: int | None,
-            block_dim: int | None) -> Rollout:
+            block_dim: int | None, lanes: int | None) -> Rollout:
     """One launch of the whole of ``a`` on one Warp device (CPU: split over host threads)."""
     pop, steps = int(a.shape[0]), int(a.shape[1])
     dev = wp.get_device(device)
     device = str(dev)
-    if dev.is_cpu:
+    if lanes is None:
+        lanes = 1 if dev.is_cpu or block_dim is not None else cuda_lanes(pop, dev.sm_count)
+    if lanes > 1 and dev.is_cpu and not wp.config.enable_cpu_blocks:
+        raise ValueError("simulate: lanes > 1 on the CPU needs wp.config.enable_cpu_blocks = True")
+    if lanes > 1:
+        block_dim = lanes  # one snake per block
+    elif dev.is_cpu:
         block_dim = None  # a CPU launch runs its threads one after another: nothing to choose
     elif block_dim is None:
         block_dim = cuda_block_dim(pop, dev.sm_count)
-    _ensure_loaded(device, block_dim)
+    kernel = simulate_kernel(lanes)
+    _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
     cap = n * CONTACTS_PER_SEGMENT
 
@@ -274,7 +304,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     # (faster from 16 snakes per block on, within 2 % below). A CPU thread walks one snake and
     # wants that snake's row contiguous.
     if _LAYOUT == "auto":
-        coalesce = not dev.is_cpu
+        coalesce = not dev.is_cpu and lanes == 1  # the lanes of a block share one snake's rows
     else:
         coalesce = _LAYOUT == "interleaved"
 
@@ -288,9 +318,9 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     layout = [
         *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
         (2 * J, float), (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
-        *[(n, wp.mat33)] * 3, (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
-        *[(J, wp.spatial_matrix)] * 4, *[(J, wp.spatial_vector)] * 5, *[(J, wp.vec2)] * 3,
-        (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
+        *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
+        *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
+        (J, int), (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
     ]
     per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
         (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20)
@@ -345,12 +375,14 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         ]
 
     if wp.get_device(device).is_cpu:
-        n_threads = max(1, min(pop, threads or os.cpu_count() or 1))
+        # Warp's CPU blocks keep their shared memory in a process-wide slot: one thread at a time
+        n_threads = 1 if lanes > 1 else max(1, min(pop, threads or os.cpu_count() or 1))
         bounds = np.linspace(0, pop, n_threads + 1).astype(int)
         cmds = [
             wp.launch(
-                simulate_snakes,
-                dim=int(hi - lo),
+                kernel,
+                dim=(int(hi - lo), lanes),
+                block_dim=block_dim or 1,
                 inputs=args(int(lo)),
                 device=device,
                 record_cmd=True,
@@ -368,7 +400,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
             for t in workers:
                 t.join()
     else:
-        wp.launch(simulate_snakes, dim=pop, inputs=args(0), device=device, block_dim=block_dim)
+        wp.launch(kernel, dim=(pop, lanes), inputs=args(0), device=device, block_dim=block_dim)
         wp.synchronize_device(device)
 
     torque = d_torque.numpy().astype(np.float32)

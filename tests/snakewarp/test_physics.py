@@ -305,6 +305,50 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
     assert np.array_equal(contiguous.segments, transposed.segments)
 
 
+@pytest.mark.parametrize("lanes", [4, 16])
+def test_lanes_sharing_a_snake_give_bit_identical_results(monkeypatch, lanes):
+    """The cooperative kernel (a block of ``lanes`` threads per snake) computes every value by
+    the same operations as one thread per snake. Warp's CPU blocks run a block's lanes one after
+    another between barriers, so a phase that read what another lane had not yet written would
+    differ here. Bang-bang, random and non-finite tables in the challenging scene (boxes, walls,
+    stairs: held contacts and releases), one actuator dead: every phase of the solver runs."""
+    import warp as wp
+
+    snake = SnakeConfig(n_steps=25)
+    tab = _extreme_tables(snake, np.random.default_rng(11), 4)
+    tab = np.concatenate([tab, _sidewinding(snake, 1.0, steps=25)[None]])
+    scene = Scene.challenging(snake, seed=2)
+    one = simulate(tab, snake, scene=scene, dead_joints=(5,), record="segments")
+    monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
+    shared = simulate(tab, snake, scene=scene, dead_joints=(5,), record="segments", lanes=lanes)
+    for field in ("segments", "energy_j", "max_penetration_m", "max_joint_excess_rad",
+                  "max_speed_m_s", "max_torque_ratio", "over_torque_share"):
+        assert np.array_equal(getattr(one, field), getattr(shared, field)), field
+    assert np.isfinite(one.segments).all()
+
+
+def test_lanes_are_checked(monkeypatch):
+    import warp as wp
+
+    tab = np.zeros((1, 2, 14, 2), np.float32)
+    monkeypatch.setattr(wp.config, "enable_cpu_blocks", False)
+    with pytest.raises(ValueError, match="enable_cpu_blocks"):
+        simulate(tab, lanes=4)
+    with pytest.raises(ValueError, match="lanes"):
+        simulate(tab, lanes=0)
+    with pytest.raises(ValueError, match="block_dim"):
+        simulate(tab, lanes=4, block_dim=2)
+
+
+@pytest.mark.parametrize(("pop", "sms", "expected"),
+                         [(1, 132, 16), (528, 132, 16), (529, 132, 1), (20000, 132, 1),
+                          (3, 0, 16)])
+def test_cuda_lanes_share_snakes_that_have_a_warp_each(pop, sms, expected):
+    from snakewarp.physics._simulate import cuda_lanes
+
+    assert cuda_lanes(pop, sms) == expected
+
+
 @pytest.mark.parametrize(
     ("pop", "sms", "expected"),
     # the measured best shapes on an H200 (132 SMs): 200 -> 1, 4,000 -> 8, 20,000 -> 152
