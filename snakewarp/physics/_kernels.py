@@ -282,6 +282,58 @@ def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix
 
 
 @wp.func
+def couple(
+    j_l: wp.array2d(dtype=wp.spatial_matrix),
+    j_x: wp.array2d(dtype=wp.spatial_matrix),
+    j_y: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    prev: int,
+    edge: int,
+    coupling: wp.spatial_matrix,
+    dm: wp.spatial_matrix,
+    rhs: wp.spatial_vector,
+):
+    """Eliminate the already factored neighbour ``prev`` from a joint's block row: with
+    X = L_prev^-1 ``coupling`` (kept in ``j_x[edge]``, the edge between the two), the block
+    becomes dm - X^T X and the right-hand side rhs - X^T y_prev."""
+    xm = lower_solve_mat(j_l[s, prev], coupling)
+    j_x[s, edge] = xm
+    return gram_minus(dm, xm), rhs - wp.transpose(xm) @ j_y[s, prev]
+
+
+@wp.func
+def factor(
+    j_l: wp.array2d(dtype=wp.spatial_matrix),
+    j_y: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    j: int,
+    dm: wp.spatial_matrix,
+    rhs: wp.spatial_vector,
+):
+    """Cholesky factor of joint j's eliminated block and its forward solve."""
+    lj = cholesky66(dm)
+    j_l[s, j] = lj
+    j_y[s, j] = lower_solve(lj, rhs)
+
+
+@wp.func
+def back_solve(
+    j_l: wp.array2d(dtype=wp.spatial_matrix),
+    j_x: wp.array2d(dtype=wp.spatial_matrix),
+    j_y: wp.array2d(dtype=wp.spatial_vector),
+    j_lam: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    j: int,
+    edge: int,
+    lam_nb: wp.spatial_vector,
+) -> wp.spatial_vector:
+    """lambda_j = L_j^-T (y_j - X_edge lambda_nb), the neighbour towards the middle known."""
+    lam = upper_solve(j_l[s, j], j_y[s, j] - j_x[s, edge] @ lam_nb)
+    j_lam[s, j] = lam
+    return lam
+
+
+@wp.func
 def mul_servo(m: wp.spatial_matrix, f: wp.spatial_vector, transpose: int) -> wp.spatial_vector:
     """m @ f (m^T @ f if ``transpose``) for f zero outside rows 4 and 5, the servo rows: fixed
     impulses of saturated servos are the only nonzero entries of ``j_fix``."""
@@ -763,8 +815,11 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                             target = wp.clamp(ang0[k] + gain * (desired - ang0[k]) * h, -limit,
                                               limit)
                             c[4 + k] = ang[k] - target
-                            if sat[k] != 0.0:
-                                # saturated in the last substep: start from full torque
+                            if sat[k] != 0.0 and sub > 0:
+                                # saturated in the last substep of this control step: start
+                                # from full torque (not after the desired angle has changed:
+                                # from a wrong guess there the active set could settle on a
+                                # wrong set, 3 of 1,024 high-frequency bang-bang tables ran away)
                                 kind[k] = KIND_FORCE
                                 fix[4 + k] = sat[k] * lam_motor_max
                             else:
@@ -802,12 +857,17 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                     chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
                 if wp.static(coop):
                     wp.tile_scatter_masked(bar, 0, 0, False)
-                start = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                # block Cholesky of the tridiagonal J W J^T dlam = -C, eliminated from both ends
+                # of the chain towards the middle joint at once (a twisted factorisation: half
+                # the serial recursion), only where something changed: the head side from joint
+                # `top` to `mid`, the tail side from `bot` to `mid`, the middle always. Rows
+                # that are free or force-limited are identity rows carrying their fixed lambda.
+                mid = n_joints // 2
+                top = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                bot = n_joints - 1
                 for sweep in range(sweeps):
-                    # block Cholesky of the tridiagonal J W J^T dlam = -C, from joint `start` on
-                    # (rows before it are unchanged); rows that are free or force-limited are
-                    # identity rows carrying their fixed lambda. First each joint's own terms ...
-                    for j in range(start + lane, n_joints, wp.static(lanes)):
+                    # each joint's own terms ...
+                    for j in range(top + lane, bot + 1, wp.static(lanes)):
                         m = j_mask[s, j]
                         f = j_fix[s, j]
                         af = mul_servo(j_d[s, j], f, 0)
@@ -820,27 +880,47 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                         j_dm[s, j] = mask_sym(j_d[s, j], m)
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
-                    # ... then the recursions along the chain
+                    # ... then the two recursions towards the middle, one lane each
                     if lane == 0:
-                        for j in range(start, n_joints):
+                        for j in range(top, mid):
                             dm = j_dm[s, j]
                             rhs = j_rhs[s, j]
                             if j > 0:
-                                xm = lower_solve_mat(j_l[s, j - 1], j_bm[s, j])
-                                j_x[s, j] = xm
-                                dm = gram_minus(dm, xm)
-                                rhs = rhs - wp.transpose(xm) @ j_y[s, j - 1]
-                            lj = cholesky66(dm)
-                            j_l[s, j] = lj
-                            j_y[s, j] = lower_solve(lj, rhs)
-                        lam_next = wp.spatial_vector()
-                        for jj in range(n_joints):
+                                dm, rhs = couple(j_l, j_x, j_y, s, j - 1, j, j_bm[s, j], dm, rhs)
+                            factor(j_l, j_y, s, j, dm, rhs)
+                    if lane == wp.static(min(1, lanes - 1)):
+                        for jj in range(n_joints - 1 - bot, n_joints - 1 - mid):
                             j = n_joints - 1 - jj
-                            y = j_y[s, j]
+                            dm = j_dm[s, j]
+                            rhs = j_rhs[s, j]
                             if j < n_joints - 1:
-                                y = y - j_x[s, j + 1] @ lam_next
-                            lam_next = upper_solve(j_l[s, j], y)
-                            j_lam[s, j] = lam_next
+                                dm, rhs = couple(j_l, j_x, j_y, s, j + 1, j + 1,
+                                                 wp.transpose(j_bm[s, j + 1]), dm, rhs)
+                            factor(j_l, j_y, s, j, dm, rhs)
+                    if wp.static(coop):
+                        wp.tile_scatter_masked(bar, 0, 0, False)
+                    if lane == 0:
+                        dm = j_dm[s, mid]
+                        rhs = j_rhs[s, mid]
+                        if mid > 0:
+                            dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, j_bm[s, mid], dm, rhs)
+                        if mid < n_joints - 1:
+                            dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
+                                             wp.transpose(j_bm[s, mid + 1]), dm, rhs)
+                        factor(j_l, j_y, s, mid, dm, rhs)
+                        j_lam[s, mid] = upper_solve(j_l[s, mid], j_y[s, mid])
+                    if wp.static(coop):
+                        wp.tile_scatter_masked(bar, 0, 0, False)
+                    # back substitution from the middle outwards, one lane each side
+                    if lane == 0:
+                        lam_nb = j_lam[s, mid]
+                        for jj in range(mid):
+                            j = mid - 1 - jj
+                            lam_nb = back_solve(j_l, j_x, j_y, j_lam, s, j, j + 1, lam_nb)
+                    if lane == wp.static(min(1, lanes - 1)):
+                        lam_nb = j_lam[s, mid]
+                        for j in range(mid + 1, n_joints):
+                            lam_nb = back_solve(j_l, j_x, j_y, j_lam, s, j, j, lam_nb)
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
                     if sweep == sweeps - 1:
@@ -923,15 +1003,29 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                     for j in range(lane, n_joints, wp.static(lanes)):
                         if b_rel[s, j] + b_rel[s, j + 1] > 0:
                             chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
-                    start = n_joints
+                    # a joint's change touches its neighbours' rows too, a body's its two joints
+                    top = mid
+                    bot = mid
+                    touched = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                     for j in range(n_joints):
-                        if j_chg[s, j] + b_rel[s, j] > 0:
-                            start = wp.min(start, wp.max(j - 1, 0))
+                        lo_j = n_joints
+                        hi_j = -1
+                        if j_chg[s, j] > 0:
+                            lo_j = wp.max(j - 1, 0)
+                            hi_j = wp.min(j + 1, n_joints - 1)
+                        if b_rel[s, j] > 0:
+                            lo_j = wp.min(lo_j, wp.max(j - 1, 0))
+                            hi_j = wp.max(hi_j, j)
+                        if hi_j >= 0:
+                            touched = 1
+                            top = wp.min(top, lo_j)
+                            bot = wp.max(bot, hi_j)
                     if b_rel[s, n_joints] > 0:
-                        start = wp.min(start, n_joints - 1)
+                        touched = 1
+                        bot = wp.max(bot, n_joints - 1)
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
-                    if start == n_joints:
+                    if touched == 0:
                         break
                 for i in range(lane, n_seg, wp.static(lanes)):
                     imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
