@@ -52,8 +52,11 @@ import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
   step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
 }
-lanes() {
-  step lanes python3 bench/lanes.py --pops 200 1000 4000 --lanes 1 8 16 32
+lanes() {  # threads per snake, then what the default launch gives for a generation and Fig. 5
+  step lanes python3 bench/lanes.py --pops 200 528 1056 4000 --lanes 1 8 16 32
+  step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 20000 \
+    --mujoco-max-pop 200
+  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
 }
 case "${1:-all}" in
   all) speed; scale ;;
