@@ -146,14 +146,22 @@ def check_device(device: str) -> None:
 
 
 def cuda_lanes(pop: int, sm_count: int) -> int:
-    """Threads per snake for ``pop`` snakes on a GPU of ``sm_count`` multiprocessors: ``COOP_LANES``
-    while every snake would have a warp to itself anyway (``cuda_block_dim`` gives 1 snake per
-    block), else 1."""
-    return COOP_LANES if pop <= SCHEDULERS_PER_SM * max(sm_count, 1) else 1
+    """Threads per snake for ``pop`` snakes on a GPU of ``sm_count`` multiprocessors:
+    ``COOP_LANES`` while every snake can have a warp of its own at once (at 255 registers a
+    thread, 8 warps per SM), else 1.
+
+    Measured on an H100 (bench/lanes.py, docs/results/h100-2026-12-12c; 180 steps): 200 snakes
+    1.53 s with 1 thread each, 0.71 s with 16 (2.14x); 1,056 (8 per SM) 4.74 s against 2.76 s
+    (1.72x); 4,000 6.27 s against 9.85 s (0.64x: the blocks of a snake each then queue for the
+    SMs). 32 lanes are no faster than 16, 8 slower.
+    """
+    return COOP_LANES if pop <= WARPS_PER_SM * max(sm_count, 1) else 1
 
 
 #: threads that share a snake in a cooperative launch (``simulate_kernel``)
 COOP_LANES = 16
+#: warps of the kernel that fit one SM's 65,536 registers at 255 registers a thread
+WARPS_PER_SM = 8
 
 
 def _ensure_loaded(kernel: wp.Kernel, device: str, block_dim: int | None) -> None:

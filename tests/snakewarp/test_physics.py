@@ -353,7 +353,7 @@ def test_lanes_are_checked(monkeypatch):
 
 
 @pytest.mark.parametrize(("pop", "sms", "expected"),
-                         [(1, 132, 16), (528, 132, 16), (529, 132, 1), (20000, 132, 1),
+                         [(1, 132, 16), (1056, 132, 16), (1057, 132, 1), (20000, 132, 1),
                           (3, 0, 16)])
 def test_cuda_lanes_share_snakes_that_have_a_warp_each(pop, sms, expected):
     from snakewarp.physics._simulate import cuda_lanes
