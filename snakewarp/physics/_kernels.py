@@ -282,51 +282,6 @@ def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix
 
 
 @wp.func
-def joint_terms(
-    j_d: wp.array2d(dtype=wp.spatial_matrix),
-    j_b: wp.array2d(dtype=wp.spatial_matrix),
-    j_c: wp.array2d(dtype=wp.spatial_vector),
-    j_mask: wp.array2d(dtype=wp.spatial_vector),
-    j_fix: wp.array2d(dtype=wp.spatial_vector),
-    j_rhs: wp.array2d(dtype=wp.spatial_vector),
-    j_dm: wp.array2d(dtype=wp.spatial_matrix),
-    s: int,
-    j: int,
-    n_joints: int,
-    stored: int,
-):
-    """Joint j's own terms of the block system: right-hand side (with the fixed impulses of its
-    and its neighbours' saturated servos moved over) and masked diagonal block. Read from
-    ``j_rhs`` / ``j_dm`` when ``stored`` (a compile-time constant: the cooperative kernel
-    computes them on all lanes first), else computed here."""
-    if stored != 0:
-        return j_rhs[s, j], j_dm[s, j]
-    m = j_mask[s, j]
-    f = j_fix[s, j]
-    af = mul_servo(j_d[s, j], f, 0)
-    if j > 0:
-        af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
-    if j < n_joints - 1:
-        af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
-    return wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f), mask_sym(j_d[s, j], m)
-
-
-@wp.func
-def coupling_block(
-    j_b: wp.array2d(dtype=wp.spatial_matrix),
-    j_mask: wp.array2d(dtype=wp.spatial_vector),
-    j_bm: wp.array2d(dtype=wp.spatial_matrix),
-    s: int,
-    j: int,
-    stored: int,
-) -> wp.spatial_matrix:
-    """B_j (joint j-1 with joint j) with the active rows only; from ``j_bm`` when ``stored``."""
-    if stored != 0:
-        return j_bm[s, j]
-    return mask_rows_cols(j_b[s, j], j_mask[s, j - 1], j_mask[s, j])
-
-
-@wp.func
 def couple(
     j_l: wp.array2d(dtype=wp.spatial_matrix),
     j_x: wp.array2d(dtype=wp.spatial_matrix),
@@ -911,48 +866,47 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                 top = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                 bot = n_joints - 1
                 for sweep in range(sweeps):
-                    # each joint's own terms, spread over the lanes (one thread: computed where
-                    # the recursions need them, without the round trip through memory) ...
+                    # each joint's own terms ...
+                    for j in range(top + lane, bot + 1, wp.static(lanes)):
+                        m = j_mask[s, j]
+                        f = j_fix[s, j]
+                        af = mul_servo(j_d[s, j], f, 0)
+                        if j > 0:
+                            af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
+                            j_bm[s, j] = mask_rows_cols(j_b[s, j], j_mask[s, j - 1], m)
+                        if j < n_joints - 1:
+                            af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
+                        j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
+                        j_dm[s, j] = mask_sym(j_d[s, j], m)
                     if wp.static(coop):
-                        for j in range(top + lane, bot + 1, wp.static(lanes)):
-                            rhs, dm = joint_terms(j_d, j_b, j_c, j_mask, j_fix, j_rhs, j_dm, s, j,
-                                                  n_joints, 0)
-                            j_rhs[s, j] = rhs
-                            j_dm[s, j] = dm
-                            if j > 0:
-                                j_bm[s, j] = coupling_block(j_b, j_mask, j_bm, s, j, 0)
                         wp.tile_scatter_masked(bar, 0, 0, False)
                     # ... then the two recursions towards the middle, one lane each
                     if lane == 0:
                         for j in range(top, mid):
-                            rhs, dm = joint_terms(j_d, j_b, j_c, j_mask, j_fix, j_rhs, j_dm, s, j,
-                                                  n_joints, wp.static(int(coop)))
+                            dm = j_dm[s, j]
+                            rhs = j_rhs[s, j]
                             if j > 0:
-                                dm, rhs = couple(j_l, j_x, j_y, s, j - 1, j, coupling_block(
-                                    j_b, j_mask, j_bm, s, j, wp.static(int(coop))), dm, rhs)
+                                dm, rhs = couple(j_l, j_x, j_y, s, j - 1, j, j_bm[s, j], dm, rhs)
                             factor(j_l, j_y, s, j, dm, rhs)
                     if lane == wp.static(min(1, lanes - 1)):
                         for jj in range(n_joints - 1 - bot, n_joints - 1 - mid):
                             j = n_joints - 1 - jj
-                            rhs, dm = joint_terms(j_d, j_b, j_c, j_mask, j_fix, j_rhs, j_dm, s, j,
-                                                  n_joints, wp.static(int(coop)))
+                            dm = j_dm[s, j]
+                            rhs = j_rhs[s, j]
                             if j < n_joints - 1:
-                                dm, rhs = couple(j_l, j_x, j_y, s, j + 1, j + 1, wp.transpose(
-                                    coupling_block(j_b, j_mask, j_bm, s, j + 1,
-                                                   wp.static(int(coop)))), dm, rhs)
+                                dm, rhs = couple(j_l, j_x, j_y, s, j + 1, j + 1,
+                                                 wp.transpose(j_bm[s, j + 1]), dm, rhs)
                             factor(j_l, j_y, s, j, dm, rhs)
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
                     if lane == 0:
-                        rhs, dm = joint_terms(j_d, j_b, j_c, j_mask, j_fix, j_rhs, j_dm, s, mid,
-                                              n_joints, wp.static(int(coop)))
+                        dm = j_dm[s, mid]
+                        rhs = j_rhs[s, mid]
                         if mid > 0:
-                            dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, coupling_block(
-                                j_b, j_mask, j_bm, s, mid, wp.static(int(coop))), dm, rhs)
+                            dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, j_bm[s, mid], dm, rhs)
                         if mid < n_joints - 1:
-                            dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1, wp.transpose(
-                                coupling_block(j_b, j_mask, j_bm, s, mid + 1,
-                                               wp.static(int(coop)))), dm, rhs)
+                            dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
+                                             wp.transpose(j_bm[s, mid + 1]), dm, rhs)
                         factor(j_l, j_y, s, mid, dm, rhs)
                         j_lam[s, mid] = upper_solve(j_l[s, mid], j_y[s, mid])
                     if wp.static(coop):
