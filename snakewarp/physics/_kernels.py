@@ -851,10 +851,7 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                     if mu_s > 0.0:
                         b_f[s, 2 * i + 1] = b_f[s, 2 * i]
                     held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan)
-                if wp.static(coop):
-                    wp.tile_scatter_masked(bar, 0, 0, False)
-                for j in range(lane, n_joints, wp.static(lanes)):
-                    chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
+                    b_rel[s, i] = 1  # every joint's blocks are new
                 if wp.static(coop):
                     wp.tile_scatter_masked(bar, 0, 0, False)
                 # block Cholesky of the tridiagonal J W J^T dlam = -C, eliminated from both ends
@@ -866,6 +863,12 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                 top = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                 bot = n_joints - 1
                 for sweep in range(sweeps):
+                    # the blocks of the joints at bodies whose held contacts changed (all at first)
+                    for j in range(lane, n_joints, wp.static(lanes)):
+                        if b_rel[s, j] + b_rel[s, j + 1] > 0:
+                            chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
+                    if wp.static(coop):
+                        wp.tile_scatter_masked(bar, 0, 0, False)
                     # each joint's own terms ...
                     for j in range(top + lane, bot + 1, wp.static(lanes)):
                         m = j_mask[s, j]
@@ -880,23 +883,38 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                         j_dm[s, j] = mask_sym(j_d[s, j], m)
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
-                    # ... then the two recursions towards the middle, one lane each
-                    if lane == 0:
-                        for j in range(top, mid):
-                            dm = j_dm[s, j]
-                            rhs = j_rhs[s, j]
-                            if j > 0:
-                                dm, rhs = couple(j_l, j_x, j_y, s, j - 1, j, j_bm[s, j], dm, rhs)
-                            factor(j_l, j_y, s, j, dm, rhs)
-                    if lane == wp.static(min(1, lanes - 1)):
-                        for jj in range(n_joints - 1 - bot, n_joints - 1 - mid):
-                            j = n_joints - 1 - jj
-                            dm = j_dm[s, j]
-                            rhs = j_rhs[s, j]
-                            if j < n_joints - 1:
-                                dm, rhs = couple(j_l, j_x, j_y, s, j + 1, j + 1,
-                                                 wp.transpose(j_bm[s, j + 1]), dm, rhs)
-                            factor(j_l, j_y, s, j, dm, rhs)
+                    # ... then the two recursions towards the middle: step t < n_top eliminates
+                    # head-side joint top + t into its successor, the others tail-side joints
+                    # from bot down; lane 0 takes the head side, lane 1 the tail side (one thread
+                    # both, one after the other). One loop body for both sides keeps the kernel's
+                    # registers (ptxas, sm_90: 1,200 bytes of spill stores with a loop each, 748
+                    # with one).
+                    n_top = mid - top
+                    t0 = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                    t1 = n_top + bot - mid
+                    if wp.static(coop):
+                        if lane == 0:
+                            t1 = n_top
+                        elif lane == 1:
+                            t0 = n_top
+                        else:
+                            t1 = 0
+                    for t in range(t0, t1):
+                        j = top + t
+                        nb = j - 1  # the neighbour already factored
+                        edge = j
+                        if t >= n_top:
+                            j = bot - (t - n_top)
+                            nb = j + 1
+                            edge = j + 1
+                        dm = j_dm[s, j]
+                        rhs = j_rhs[s, j]
+                        if nb >= 0 and nb < n_joints:
+                            cb = j_bm[s, edge]
+                            if t >= n_top:
+                                cb = wp.transpose(cb)
+                            dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
+                        factor(j_l, j_y, s, j, dm, rhs)
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
                     if lane == 0:
@@ -911,16 +929,26 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                         j_lam[s, mid] = upper_solve(j_l[s, mid], j_y[s, mid])
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
-                    # back substitution from the middle outwards, one lane each side
-                    if lane == 0:
-                        lam_nb = j_lam[s, mid]
-                        for jj in range(mid):
-                            j = mid - 1 - jj
-                            lam_nb = back_solve(j_l, j_x, j_y, j_lam, s, j, j + 1, lam_nb)
-                    if lane == wp.static(min(1, lanes - 1)):
-                        lam_nb = j_lam[s, mid]
-                        for j in range(mid + 1, n_joints):
-                            lam_nb = back_solve(j_l, j_x, j_y, j_lam, s, j, j, lam_nb)
+                    # back substitution from the middle outwards: step u < mid solves head-side
+                    # joint mid - 1 - u, the others tail-side joints from mid + 1 on
+                    u0 = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                    u1 = n_joints - 1
+                    if wp.static(coop):
+                        if lane == 0:
+                            u1 = mid
+                        elif lane == 1:
+                            u0 = mid
+                        else:
+                            u1 = 0
+                    for u in range(u0, u1):
+                        j = mid - 1 - u
+                        nb = j + 1  # the neighbour already solved, towards the middle
+                        edge = j + 1
+                        if u >= mid:
+                            j = u + 1
+                            nb = j - 1
+                            edge = j
+                        back_solve(j_l, j_x, j_y, j_lam, s, j, edge, j_lam[s, nb])
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
                     if sweep == sweeps - 1:
@@ -999,11 +1027,8 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                         b_rel[s, i] = released
                     if wp.static(coop):
                         wp.tile_scatter_masked(bar, 0, 0, False)
-                    # the blocks of the joints at released bodies, and where to refactor from
-                    for j in range(lane, n_joints, wp.static(lanes)):
-                        if b_rel[s, j] + b_rel[s, j + 1] > 0:
-                            chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
-                    # a joint's change touches its neighbours' rows too, a body's its two joints
+                    # where to refactor from: a joint's change touches its neighbours' rows too, a
+                    # released body its two joints (whose blocks the next sweep recomputes)
                     top = mid
                     bot = mid
                     touched = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
@@ -1023,8 +1048,6 @@ def _make_kernel(lanes: int) -> wp.Kernel:
                     if b_rel[s, n_joints] > 0:
                         touched = 1
                         bot = wp.max(bot, n_joints - 1)
-                    if wp.static(coop):
-                        wp.tile_scatter_masked(bar, 0, 0, False)
                     if touched == 0:
                         break
                 for i in range(lane, n_seg, wp.static(lanes)):
