@@ -2,8 +2,9 @@
 
     python bench/cuda_options.py [--device cuda:0] [--pops 200 4000] [--steps 30]
 
-Each thread runs one snake serially, so the kernel is bound by one thread's instruction latency
-(6x6 Cholesky factors, square roots, divisions, atan2). ``fast_math`` lets NVRTC use approximate
+The kernel is bound by the serial instruction latency of a snake's thread or lane 0 (6x6
+Cholesky factors, square roots, divisions, atan2). The options go to both launch shapes' modules
+(one thread per snake, ``COOP_LANES`` threads per snake). ``fast_math`` lets NVRTC use approximate
 reciprocals, square roots and transcendentals and flush denormals (CPU builds ignore it). For
 every variant the table times one trial per population (the launch shape ``simulate`` picks)
 and prints the ratio against the defaults measured in the same run, and how far the centres of
@@ -24,17 +25,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import warp as wp  # noqa: E402
 
 from bench.throughput import gait_tables  # noqa: E402
-from snakewarp.physics import _kernels, simulate  # noqa: E402
+from snakewarp.physics import simulate  # noqa: E402
+from snakewarp.physics._kernels import simulate_kernel  # noqa: E402
 from snakewarp.physics import _simulate as sim  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
 
 VARIANTS = {"default": {"fast_math": False}, "fast_math": {"fast_math": True}}
 
 
+def set_options(options: dict) -> None:
+    for lanes in (1, sim.COOP_LANES):
+        wp.set_module_options(options, module=simulate_kernel(lanes).module)
+
+
 def run_variant(options: dict, tables: dict[int, np.ndarray], snake: SnakeConfig,
                 device: str) -> dict[int, tuple[float, np.ndarray]]:
     """{pop: (wall seconds of one trial, final centres of mass [pop, 3])} under ``options``."""
-    wp.set_module_options(options, module=_kernels)
+    set_options(options)
     sim._LOADED.clear()
     out = {}
     for pop, tab in tables.items():
@@ -65,7 +72,7 @@ def main() -> None:
         for pop, (sec, com) in res.items():
             dist = np.median(np.linalg.norm(com[:, :2] - base[pop][1][:, :2], axis=1))
             print(f"| {name} | {pop} | {sec:.3f} | {base[pop][0] / sec:.2f}x | {dist:.4f} |")
-    wp.set_module_options(VARIANTS["default"], module=_kernels)
+    set_options(VARIANTS["default"])
 
 
 if __name__ == "__main__":
