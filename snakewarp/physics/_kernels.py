@@ -1,7 +1,8 @@
 """Warp kernel: the Snakebot as substepped XPBD rigid spheres, one thread (or one block of
 ``lanes`` threads, ``simulate_kernel``) per snake.
 
-Every thread simulates one snake for the whole trial, looping over control steps and substeps.
+Every thread (block) simulates one snake for the whole trial, looping over control steps and
+substeps.
 Body state lives in that snake's rows of scratch arrays ``[pop, ...]`` (~20 kB per snake, hot in
 the core's cache on CPU). One substep of length h (Mueller et al. 2020, "Detailed rigid body
 simulation with extended position based dynamics", with the joint projection done directly):
@@ -12,13 +13,14 @@ simulation with extended position based dynamics", with the joint projection don
    recorded; each body remembers its deepest one;
 3. joints: for the whole chain at once, one Newton step of the position constraints (attachment
    of the two spheres at their touching point, twist = 0, servo target or hard limit on the two
-   actuated axes) with the block-tridiagonal system J W J^T dlam = -C solved by block Cholesky.
+   actuated axes) with the block-tridiagonal system J W J^T dlam = -C solved by block Cholesky,
+   eliminated from both ends of the chain towards the middle joint.
    A body held by a static contact may not move along its normal, and while static friction
    holds, its contact point may not slide either (its 6x6 inverse mass is projected,
    ``held_inverse_mass``), so joints and contacts do not undo each other and stuck contacts do
    not creep. Torque limits, angle limits, contacts that the joints pull away from and contacts
    whose tangential reaction leaves the static cone are handled by a small active-set loop
-   (motor saturation warm-started from the last substep);
+   (motor saturation warm-started from the last substep of the same control step);
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
    joint limits) are pushed apart, equal and opposite, and recorded;
 5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
