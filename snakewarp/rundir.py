@@ -4,7 +4,8 @@ Layout (every file written whole to a temporary name, fsynced, then renamed, so 
 any moment leaves either the old or the new version of each file, never a torn one)::
 
     config.json          resolved configuration (pydantic model dump)
-    meta.json            what reproduces the run: seed, package versions, device, command line
+    meta.json            what reproduces the run: seed, package versions, physics fingerprint,
+                         device, command line
     grammar.bnf          copy of the grammar the run was started with
     checkpoint.json      engine state after the last finished generation + statistics history
     stats.jsonl          one JSON object per finished generation (derived from the checkpoint)

@@ -13,6 +13,7 @@ import platform
 import socket
 import sys
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -24,6 +25,7 @@ import numpy as np
 import lpcsg
 from snakewarp.config import EvolveConfig, validate_config
 from snakewarp.evaluate import SnakeEvaluator
+from snakewarp.physics import physics_fingerprint
 from snakewarp.rundir import RunDir, RunDirError, atomic_write, read_json, write_json
 
 #: Called after every finished generation of every run with (run, stats record).
@@ -31,7 +33,8 @@ GenerationCallback = Callable[["Run", dict], None]
 
 
 def environment(cfg: EvolveConfig) -> dict:
-    """What reproduces a run besides its config: versions, device, host, time, command line."""
+    """What reproduces a run besides its config: versions, the physics code's fingerprint,
+    device, host, time, command line."""
     versions = {}
     for pkg in ("snakewarp", "warp-lang", "numpy", "lxml", "pydantic", "typer"):
         try:
@@ -42,6 +45,7 @@ def environment(cfg: EvolveConfig) -> dict:
         "seed": cfg.seed,
         "device": cfg.device,
         "versions": versions,
+        "physics": physics_fingerprint(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "host": socket.gethostname(),
@@ -115,6 +119,7 @@ def resume_run(path: str | os.PathLike) -> Run:
                               str(rundir.file("config.json")))
         grammar = lpcsg.Grammar.from_file(rundir.file("grammar.bnf"))
         engine = lpcsg.GPEngine(grammar, cfg.gp)
+        _warn_if_physics_changed(rundir)
         ckpt = rundir.load_checkpoint()
         if ckpt is None:
             seeds = [lpcsg.from_xml(x, grammar) for x in read_json(rundir.file("seeds.json"))]
@@ -128,6 +133,19 @@ def resume_run(path: str | os.PathLike) -> Run:
     except BaseException:
         rundir.close()
         raise
+
+
+def _warn_if_physics_changed(rundir: RunDir) -> None:
+    """Warn when the run was started by other physics code than this process runs: the
+    generations after the resume are then scored by a different simulator (meta.json)."""
+    meta_path = rundir.file("meta.json")
+    recorded = read_json(meta_path).get("physics") if meta_path.exists() else None
+    current = physics_fingerprint()
+    if recorded is not None and recorded != current:
+        warnings.warn(
+            f"{rundir.path}: started with physics {recorded} ({meta_path}), resumed with "
+            f"physics {current}: the generations from here on are scored by different "
+            "simulator code", RuntimeWarning, stacklevel=3)
 
 
 def _record(run: Run, stats: lpcsg.GenerationStats, n_evaluated: int, seconds: float) -> dict:

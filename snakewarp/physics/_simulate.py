@@ -15,7 +15,7 @@ from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, simulate_kernel
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
 
-__all__ = ["Rollout", "check_device", "simulate"]
+__all__ = ["Rollout", "check_device", "physics_fingerprint", "simulate"]
 
 _LOCK = threading.Lock()
 #: scratch layout: "auto" (interleaved on CUDA, per snake on CPU), or forced "snake" /
@@ -162,6 +162,13 @@ def cuda_lanes(pop: int, sm_count: int) -> int:
 COOP_LANES = 16
 #: warps of the kernel that fit one SM's 65,536 registers at 255 registers a thread
 WARPS_PER_SM = 8
+
+
+def physics_fingerprint() -> str:
+    """16 hex digits of Warp's content hash of the physics kernel (its source, the functions it
+    calls, its constants and compile options): two runs that record the same fingerprint were
+    simulated by the same physics code, whatever the package version says."""
+    return simulate_kernel(1).module.get_module_hash().hex()[:16]
 
 
 def _ensure_loaded(kernel: wp.Kernel, device: str, block_dim: int | None) -> None:

@@ -1,6 +1,7 @@
 import json
 import multiprocessing as mp
 import os
+import warnings
 
 import pytest
 
@@ -87,3 +88,28 @@ def test_output_path_under_a_file_is_refused(tmp_path):
     f.write_text("")
     with pytest.raises(RunDirError, match="cannot write here"):
         RunDir(f / "run").open()
+
+
+def test_resume_warns_when_the_physics_code_changed(tmp_path):
+    """meta.json records the physics kernel's content hash; resuming a run started by other
+    physics code says so (its later generations would be scored by a different simulator)."""
+    from pathlib import Path
+
+    from snakewarp.config import EvolveConfig, merge
+    from snakewarp.physics import physics_fingerprint
+    from snakewarp.runner import resume_run, start_run
+
+    grammar = (Path(__file__).resolve().parents[2] / "grammars" / "snake.bnf").read_text()
+    cfg = merge(EvolveConfig(), {"gp.population_size": 6, "gp.max_generations": 1,
+                                 "snake.n_steps": 5})
+    start_run(tmp_path / "run", cfg, grammar).rundir.close()
+    meta_path = tmp_path / "run" / "meta.json"
+    meta = read_json(meta_path)
+    assert meta["physics"] == physics_fingerprint() and len(meta["physics"]) == 16
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        resume_run(tmp_path / "run").rundir.close()
+    meta["physics"] = "0123456789abcdef"
+    meta_path.write_text(json.dumps(meta))
+    with pytest.warns(RuntimeWarning, match="started with physics 0123456789abcdef"):
+        resume_run(tmp_path / "run").rundir.close()
