@@ -10,6 +10,7 @@ import lpcsg
 from snakewarp.config import EvolveConfig, merge, scene_overrides, validate_config
 from snakewarp.evaluate import SnakeEvaluator
 from snakewarp.fitness import displacement, heading_deg
+from snakewarp.physics import physics_fingerprint
 from snakewarp.rundir import atomic_write, read_json
 
 
@@ -21,6 +22,8 @@ class Genotype:
     cfg: EvolveConfig
     recorded_fitness: float | None
     source: Path
+    #: the physics fingerprint the run recorded (meta.json), None for a bare genotype file
+    physics: str | None = None
 
 
 def load_genotype(source: str | Path, grammar: str | Path = "grammars/snake.bnf",
@@ -34,8 +37,9 @@ def load_genotype(source: str | Path, grammar: str | Path = "grammars/snake.bnf"
             else None
         if ckpt is None:
             raise FileNotFoundError(f"{source}: no finished generation to replay yet")
+        meta = read_json(source / "meta.json") if (source / "meta.json").exists() else {}
         return Genotype(lpcsg.from_xml(ckpt["best_xml"], g), run_cfg, ckpt["best_fitness"],
-                        source)
+                        source, meta.get("physics"))
     g = lpcsg.Grammar.from_file(grammar)
     try:
         text = source.read_text()
@@ -102,6 +106,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         "speed_m_s": dist / (s.n_steps * s.dt_control_s), "heading_deg": float(heading_deg(roll.com)[0]),
         "ensemble_fitness": ensemble, "fitness_replicas": cfg.fitness_replicas,
         "recorded_fitness": genotype.recorded_fitness if same_conditions else None,
+        "recorded_physics": genotype.physics, "physics": physics_fingerprint(),
         # how physical the trial was: see Rollout and snakewarp/physics/README.md
         "max_penetration_m": float(roll.max_penetration_m[0]),
         "max_speed_m_s": float(roll.max_speed_m_s[0]),
@@ -120,7 +125,10 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         lines.append(f"ensemble       {ensemble:.4f} (mean of {cfg.fitness_replicas} trials, all "
                      f"but this one perturbed by {cfg.fitness_noise_rad:g} rad, {drawn})")
     if summary["recorded_fitness"] is not None:
-        lines.append(f"recorded       {summary['recorded_fitness']:.4f} (by the run)")
+        other = genotype.physics not in (None, summary["physics"])
+        lines.append(f"recorded       {summary['recorded_fitness']:.4f} (by the run"
+                     + (f", with other physics code: {genotype.physics}, this is "
+                        f"{summary['physics']})" if other else ")"))
     if mujoco:
         ratio = fit / summary["mujoco_fitness"] if summary["mujoco_fitness"] > 0 else float("inf")
         turn = (summary["mujoco_heading_deg"] - summary["heading_deg"] + 180.0) % 360.0 - 180.0

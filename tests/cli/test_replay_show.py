@@ -32,6 +32,14 @@ def test_replay_run_dir_and_genotype_file(tmp_path, tiny_config):
     assert r.exit_code == 0, r.output
     rep2 = json.loads((tmp_path / "rep2" / "replay.json").read_text())
     assert rep2["scene"] == "pen" and rep2["recorded_fitness"] is None
+    assert rep["recorded_physics"] == rep["physics"] and rep2["recorded_physics"] is None
+    # a run recorded by other physics code: the recorded fitness is shown with that said
+    meta = json.loads((run / "meta.json").read_text())
+    (run / "meta.json").write_text(json.dumps({**meta, "physics": "0123456789abcdef"}))
+    r = runner.invoke(app, ["replay", str(run), "--no-gif", "--out", str(tmp_path / "rep3")])
+    assert r.exit_code == 0, r.output
+    assert "with other physics code: 0123456789abcdef" in (tmp_path / "rep3" / "fitness.txt"
+                                                           ).read_text()
 
 
 def test_replay_rejects_a_genotype_the_grammar_cannot_derive(tmp_path):
