@@ -50,6 +50,8 @@ the row's multiplier limited to ``max_torque * h^2`` (an impulse of ``max_torque
 
 from __future__ import annotations
 
+import functools
+
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})
@@ -561,6 +563,7 @@ def box_contact(c: wp.vec3, r: float, lo: wp.vec3, hi: wp.vec3) -> wp.vec4:
     return wp.vec4(n[0], n[1], n[2], r + best)
 
 
+@functools.cache
 def simulate_kernel(lanes: int) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
@@ -568,20 +571,13 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
     start to end, any number of snakes per block. ``lanes > 1`` (GPU launches of few snakes,
     which leave most of a warp idle): a block of ``lanes`` threads shares one snake. The loops
     over segments or joints whose iterations are independent are spread over the lanes (lane
-    ``l`` takes ``l, l + lanes, ...``), the Gauss-Seidel parts (contact lists, the recursions of
-    the block factorisation, self contacts, the velocity pass) run on lane 0, and a block
-    barrier separates the phases. Every value is computed by the same operations in the same
+    ``l`` takes ``l, l + lanes, ...``), the two ends of the block factorisation's recursion run
+    on lanes 0 and 1, the Gauss-Seidel parts (contact lists, self contacts, the velocity pass)
+    on lane 0, and a block barrier separates the phases. Every value is computed by the same operations in the same
     order whatever ``lanes`` is, so the results are bit-identical (tests check this on the CPU,
     whose fibres run a block's lanes one after another between barriers). Launch it on
     ``dim=[pop, lanes]`` with ``block_dim=lanes``.
     """
-    return _KERNELS.get(lanes) or _KERNELS.setdefault(lanes, _make_kernel(lanes))
-
-
-_KERNELS: dict[int, wp.Kernel] = {}
-
-
-def _make_kernel(lanes: int) -> wp.Kernel:
     coop = lanes > 1
 
     @wp.kernel(name=f"simulate_snakes_{lanes}", module="unique" if coop else None,
@@ -1199,4 +1195,5 @@ def _make_kernel(lanes: int) -> wp.Kernel:
     return simulate_snakes
 
 
-simulate_snakes = simulate_kernel(1)
+# the one-thread kernel is defined at import, in this module (``wp.compile_aot_module`` of it)
+simulate_kernel(1)
