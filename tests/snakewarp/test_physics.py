@@ -220,8 +220,9 @@ def test_no_nan_or_runaway_for_random_and_extreme_tables():
 
 def test_bang_bang_at_the_control_rate_does_not_run_away():
     """High-frequency bang-bang tables flip every saturated servo at a control step. Warm-
-    starting the active set there from the last substep's saturation let 3 of these 512 run
-    away (up to 741 m/s); the servos now start unsaturated whenever the desired angles change."""
+    starting the active set there from the last substep's saturation let 2 of these 512 run
+    away (up to 741 m/s; 1 with the earlier one-sided factorisation); the servos now start
+    unsaturated whenever the desired angles change."""
     snake = SnakeConfig(n_steps=30)
     tab = np.concatenate([_extreme_tables(snake, np.random.default_rng(seed), 1024)[2::4]
                           for seed in (2, 3)])
