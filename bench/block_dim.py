@@ -52,12 +52,6 @@ def precompile(shapes: list[tuple[int, int]], device: str) -> None:
         p.wait()
 
 
-def launch_shape(pop: int, sm_count: int) -> tuple[int, int]:
-    """(lanes, block size) that ``simulate`` picks for ``pop`` snakes by default."""
-    lanes = sim.cuda_lanes(pop, sm_count)
-    return (lanes, lanes) if lanes > 1 else (1, sim.cuda_block_dim(pop, sm_count))
-
-
 def warm_up(device: str, max_pop: int) -> float:
     """Compile, in parallel, every launch shape ``simulate`` may pick for up to ``max_pop``
     snakes on each CUDA part of ``device`` ("cpu", "cuda:N" or "cuda:N+cpu"), and load each
@@ -70,7 +64,7 @@ def warm_up(device: str, max_pop: int) -> float:
     for part in device.split("+"):
         dev = wp.get_device(part)
         if not dev.is_cpu:
-            shapes = {launch_shape(n, dev.sm_count) for n in range(1, max_pop + 1)}
+            shapes = {sim.cuda_launch(n, dev.sm_count) for n in range(1, max_pop + 1)}
             precompile(sorted(shapes), part)
         sim.simulate(np.zeros((1, 1, snake.n_joints, 2), np.float32), snake, device=part)
     return time.perf_counter() - t0

@@ -563,20 +563,38 @@ def box_contact(c: wp.vec3, r: float, lo: wp.vec3, hi: wp.vec3) -> wp.vec4:
     return wp.vec4(n[0], n[1], n[2], r + best)
 
 
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+unsigned int base = (threadIdx.x & 31u) & ~(unsigned int)(lanes - 1);
+__syncwarp(lanes >= 32 ? 0xffffffffu : (((1u << lanes) - 1u) << base));
+#else
+WP_TILE_SYNC();
+#endif
+""")
+def snake_sync(lanes: int):
+    """Barrier of the ``lanes`` threads (a power of two, at most a warp) that share a snake,
+    with their memory writes visible to each other after it. On a GPU they are aligned lanes of
+    one warp (``__syncwarp`` with their mask), so the snakes of a block or warp wait for nobody
+    else and may take different paths; on the CPU a block is one snake (Warp's cooperative CPU
+    blocks switch fibres here)."""
+    ...
+
+
 @functools.cache
 def simulate_kernel(lanes: int) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
-    start to end, any number of snakes per block. ``lanes > 1`` (GPU launches of few snakes,
-    which leave most of a warp idle): a block of ``lanes`` threads shares one snake. The loops
+    start to end. ``lanes > 1`` (a power of two up to 32, for GPU launches that would leave
+    most of the GPU idle): ``lanes`` neighbouring threads of a warp share one snake. The loops
     over segments or joints whose iterations are independent are spread over the lanes (lane
     ``l`` takes ``l, l + lanes, ...``), the two ends of the block factorisation's recursion run
     on lanes 0 and 1, the Gauss-Seidel parts (contact lists, self contacts, the velocity pass)
-    on lane 0, and a block barrier separates the phases. Every value is computed by the same operations in the same
-    order whatever ``lanes`` is, so the results are bit-identical (tests check this on the CPU,
-    whose fibres run a block's lanes one after another between barriers). Launch it on
-    ``dim=[pop, lanes]`` with ``block_dim=lanes``.
+    on lane 0, and a barrier of the snake's lanes (``snake_sync``) separates the phases. Every
+    value is computed by the same operations in the same order whatever ``lanes`` is, so the
+    results are bit-identical (tests check this on the CPU, whose fibres run a block's lanes
+    one after another between barriers). Launch it on ``dim=[pop, lanes]`` with a block size
+    that is a multiple of ``lanes`` (on the CPU: ``lanes``, one snake per block).
     """
     coop = lanes > 1
 
@@ -651,6 +669,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
         c_lam: wp.array2d(dtype=float),
         c_vn: wp.array2d(dtype=float),
         c_pen: wp.array2d(dtype=float),
+        lane_stat: wp.array2d(dtype=wp.vec3),  # [pop, lanes] servo statistics of each lane
         # outputs
         com: wp.array2d(dtype=wp.vec3),  # [pop, steps+1]
         segs: wp.array3d(dtype=wp.vec3),  # [pop, steps+1, n_seg] when record_segments
@@ -662,8 +681,6 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
     ):
         s, lane = wp.tid()
         s = s + offset
-        if wp.static(coop):
-            bar = wp.tile_zeros(shape=1, dtype=int, storage="shared")
         h = dt_control / float(substeps)
         inv_h = 1.0 / h
         inv_m = 1.0 / mass
@@ -694,7 +711,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
 
         for step in range(n_steps + 1):
             if wp.static(coop):
-                wp.tile_scatter_masked(bar, 0, 0, False)
+                snake_sync(wp.static(lanes))
             # ---- diagnostics and recording at the control-step boundary
             if lane == 0:
                 csum = wp.vec3(0.0)
@@ -728,7 +745,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
             if step == n_steps:
                 break
             if wp.static(coop):
-                wp.tile_scatter_masked(bar, 0, 0, False)
+                snake_sync(wp.static(lanes))
 
             for sub in range(substeps):
                 # ---- predict
@@ -740,7 +757,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                     xs[s, i] = xs[s, i] + v * h
                     qs[s, i] = rotate_by(qs[s, i], ws[s, i] * h)
                 if wp.static(coop):
-                    wp.tile_scatter_masked(bar, 0, 0, False)
+                    snake_sync(wp.static(lanes))
 
                 # ---- contacts, position pass. Each body remembers its deepest static contact
                 # (ground or box): the chain solve below may not move it along that normal, nor
@@ -784,7 +801,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                                                wp.vec3(bc[0], bc[1], bc[2]), pen, radius, mass)
                                 nc += 1
                 if wp.static(coop):
-                    wp.tile_scatter_masked(bar, 0, 0, False)
+                    snake_sync(wp.static(lanes))
                 # ---- joints: attachment, twist, motors and limits of the whole chain, solved
                 # directly
                 for j in range(lane, n_joints, wp.static(lanes)):
@@ -851,7 +868,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                     held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan)
                     b_rel[s, i] = 1  # every joint's blocks are new
                 if wp.static(coop):
-                    wp.tile_scatter_masked(bar, 0, 0, False)
+                    snake_sync(wp.static(lanes))
                 # block Cholesky of the tridiagonal J W J^T dlam = -C, eliminated from both ends
                 # of the chain towards the middle joint at once (a twisted factorisation: half
                 # the serial recursion), only where something changed: the head side from joint
@@ -866,7 +883,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         if b_rel[s, j] + b_rel[s, j + 1] > 0:
                             chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
                     if wp.static(coop):
-                        wp.tile_scatter_masked(bar, 0, 0, False)
+                        snake_sync(wp.static(lanes))
                     # each joint's own terms ...
                     for j in range(top + lane, bot + 1, wp.static(lanes)):
                         m = j_mask[s, j]
@@ -880,7 +897,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
                         j_dm[s, j] = mask_sym(j_d[s, j], m)
                     if wp.static(coop):
-                        wp.tile_scatter_masked(bar, 0, 0, False)
+                        snake_sync(wp.static(lanes))
                     # ... then the two recursions towards the middle: step t < n_top eliminates
                     # head-side joint top + t into its successor, the others tail-side joints
                     # from bot down; lane 0 takes the head side, lane 1 the tail side (one thread
@@ -914,7 +931,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                             dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
                         factor(j_l, j_y, s, j, dm, rhs)
                     if wp.static(coop):
-                        wp.tile_scatter_masked(bar, 0, 0, False)
+                        snake_sync(wp.static(lanes))
                     if lane == 0:
                         dm = j_dm[s, mid]
                         rhs = j_rhs[s, mid]
@@ -926,7 +943,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         factor(j_l, j_y, s, mid, dm, rhs)
                         j_lam[s, mid] = upper_solve(j_l[s, mid], j_y[s, mid])
                     if wp.static(coop):
-                        wp.tile_scatter_masked(bar, 0, 0, False)
+                        snake_sync(wp.static(lanes))
                     # back substitution from the middle outwards: step u < mid solves head-side
                     # joint mid - 1 - u, the others tail-side joints from mid + 1 on
                     u0 = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
@@ -948,7 +965,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                             edge = j
                         back_solve(j_l, j_x, j_y, j_lam, s, j, edge, j_lam[s, nb])
                     if wp.static(coop):
-                        wp.tile_scatter_masked(bar, 0, 0, False)
+                        snake_sync(wp.static(lanes))
                     if sweep == sweeps - 1:
                         break
                     # active set: motor torque limits, then angle limits of unpowered axes
@@ -1024,7 +1041,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                                 )
                         b_rel[s, i] = released
                     if wp.static(coop):
-                        wp.tile_scatter_masked(bar, 0, 0, False)
+                        snake_sync(wp.static(lanes))
                     # where to refactor from: a joint's change touches its neighbours' rows too, a
                     # released body its two joints (whose blocks the next sweep recomputes)
                     top = mid
@@ -1079,7 +1096,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                                 servo_over += 1.0
                     j_sat[s, j] = sat
                 if wp.static(coop):
-                    wp.tile_scatter_masked(bar, 0, 0, False)
+                    snake_sync(wp.static(lanes))
 
                 # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and
                 # opposite
@@ -1106,7 +1123,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                                 xs[s, i] = xa + n * (0.5 * pen)
                                 xs[s, k] = xb - n * (0.5 * pen)
                 if wp.static(coop):
-                    wp.tile_scatter_masked(bar, 0, 0, False)
+                    snake_sync(wp.static(lanes))
 
                 # ---- velocities from positions
                 for i in range(lane, n_seg, wp.static(lanes)):
@@ -1117,7 +1134,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         w = -w
                     ws[s, i] = w
                 if wp.static(coop):
-                    wp.tile_scatter_masked(bar, 0, 0, False)
+                    snake_sync(wp.static(lanes))
 
                 # ---- velocity pass: dynamic friction and restitution
                 if lane == 0:
@@ -1178,13 +1195,18 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         if b >= 0:
                             ws[s, b] = wb
                 if wp.static(coop):
-                    wp.tile_scatter_masked(bar, 0, 0, False)
+                    snake_sync(wp.static(lanes))
 
         # servo statistics were gathered on every lane; the rest on lane 0
         if wp.static(coop):
-            torque_worst = wp.tile_extract(wp.tile_max(wp.tile(torque_worst)), 0)
-            n_servo = wp.tile_extract(wp.tile_sum(wp.tile(n_servo)), 0)
-            servo_over = wp.tile_extract(wp.tile_sum(wp.tile(servo_over)), 0)
+            lane_stat[s, lane] = wp.vec3(torque_worst, n_servo, servo_over)
+            snake_sync(wp.static(lanes))
+            if lane == 0:
+                for k in range(1, wp.static(lanes)):
+                    st = lane_stat[s, k]  # counts of at most 2^24: sums exact in any order
+                    torque_worst = wp.max(torque_worst, st[0])
+                    n_servo += st[1]
+                    servo_over += st[2]
         if lane == 0:
             max_pen[s] = pen_worst
             max_excess[s] = excess_worst

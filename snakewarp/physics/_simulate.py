@@ -25,6 +25,8 @@ _LOADED: set[tuple[str, str, int | None]] = set()
 #: registers per thread of the kernel on sm_90 (cuobjdump -res-usage: 255), so at most
 #: 65536 / 255 threads per block
 MAX_BLOCK_DIM = 256
+#: threads per snake a launch may use (aligned lanes of one warp, ``snake_sync``)
+LANES = (1, 2, 4, 8, 16, 32)
 #: warp schedulers of one SM (Volta to Hopper)
 SCHEDULERS_PER_SM = 4
 
@@ -145,21 +147,44 @@ def check_device(device: str) -> None:
                              f"(Warp sees: {seen})") from None
 
 
-def cuda_lanes(pop: int, sm_count: int) -> int:
-    """Threads per snake for ``pop`` snakes on a GPU of ``sm_count`` multiprocessors:
-    ``COOP_LANES`` while every snake can have a warp of its own at once (at 255 registers a
-    thread, 8 warps per SM), else 1.
+def cuda_launch(pop: int, sm_count: int, lanes: int | None = None) -> tuple[int, int]:
+    """(threads per snake, threads per block) of a launch of ``pop`` snakes on a GPU of
+    ``sm_count`` multiprocessors (``lanes``: given, else chosen).
 
-    Measured on an H100 (bench/lanes.py, docs/results/h100-2026-12-12c; 180 steps): 200 snakes
-    1.53 s with 1 thread each, 0.71 s with 16 (2.14x); 1,056 (8 per SM) 4.74 s against 2.76 s
-    (1.72x); 4,000 6.27 s against 9.85 s (0.64x: the blocks of a snake each then queue for the
-    SMs). 32 lanes are no faster than 16, 8 slower.
+    While every snake can have a warp of one of the SM's schedulers to itself, it gets
+    ``COOP_LANES`` threads in a block of its own. Beyond that, snakes share whole warps: lanes
+    double, up to ``SHARED_LANES``, while the launch still gives each scheduler one warp, and a
+    warp carries ``32 / lanes`` snakes through the serial parts side by side. With one thread
+    per snake the block size is ``cuda_block_dim``'s.
+
+    Measured on an H200 (132 SMs; bench/lanes.py, docs/results/h200-2026-12-13; 180 steps,
+    seconds per trial, lanes x threads per block):
+
+    ======  =====================  ================  ================  ====================
+    pop     1 thread per snake     16 x 16           8 x 32            4 x 32
+    ======  =====================  ================  ================  ====================
+    200     1.47                   **0.55**          0.84              1.28
+    1,056   3.47                   1.79              **0.97**          1.30
+    2,000   3.87                   3.33              **1.63**          **1.62**
+    4,000   4.70                   -                 3.27              **2.69**
+    20,000  **13.3** (2 x 32: 17.3)
+    ======  =====================  ================  ================  ====================
     """
-    return COOP_LANES if pop <= WARPS_PER_SM * max(sm_count, 1) else 1
+    sms = max(sm_count, 1)
+    alone = pop <= SCHEDULERS_PER_SM * sms  # every snake can have a scheduler's warp
+    if lanes is None:
+        lanes = COOP_LANES if alone else 1
+        while not alone and lanes < SHARED_LANES and pop * lanes * 2 <= SCHEDULERS_PER_SM * 32 * sms:
+            lanes *= 2
+    if lanes == 1:
+        return 1, cuda_block_dim(pop, sms)
+    return lanes, lanes if alone else max(lanes, 32)
 
 
-#: threads that share a snake in a cooperative launch (``simulate_kernel``)
+#: threads per snake of a default launch where each snake has a warp of its own ...
 COOP_LANES = 16
+#: ... and at most this many where snakes share warps
+SHARED_LANES = 8
 #: warps of the kernel that fit one SM's 65,536 registers at 255 registers a thread
 WARPS_PER_SM = 8
 
@@ -203,13 +228,13 @@ def simulate(
         a snake is faster than on one GPU thread).
     threads: host threads that share the host's snakes (default os.cpu_count(); one fewer in a
         hybrid launch, whose GPU is driven from a thread of its own).
-    block_dim: CUDA only, snakes per thread block of a launch with one thread per snake (default
-        ``cuda_block_dim``: spread over all SMs). Each value is compiled once per process and
-        cached on disk.
-    lanes: threads per snake (default: 1 on the CPU, ``cuda_lanes`` on a GPU). Above 1 a block
-        of ``lanes`` threads shares each snake (``simulate_kernel``), with the same results bit
-        for bit; on the CPU that needs ``wp.config.enable_cpu_blocks`` (tests use it to check
-        the cooperative kernel).
+    block_dim: CUDA only, threads per block, a multiple of ``lanes`` (default ``cuda_launch``'s).
+        Each value is compiled once per process and cached on disk.
+    lanes: threads per snake, 1, 2, 4, 8, 16 or 32 (default: 1 on the CPU, ``cuda_launch``'s on
+        a GPU; 1 where only ``block_dim`` is given). Above 1 the neighbouring threads of a warp
+        share each snake (``simulate_kernel``), with the same results bit for bit; on the CPU
+        that needs ``wp.config.enable_cpu_blocks`` (tests use it to check the cooperative
+        kernel).
     Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
     """
     snake = SnakeConfig() if snake is None else snake
@@ -235,11 +260,11 @@ def simulate(
     box_pad = boxes if n_boxes else np.zeros((1, 2, 3), np.float32)
     if block_dim is not None and not 1 <= int(block_dim) <= MAX_BLOCK_DIM:
         raise ValueError(f"simulate: block_dim must be in 1..{MAX_BLOCK_DIM}, got {block_dim}")
-    if lanes is not None and not 1 <= int(lanes) <= MAX_BLOCK_DIM:
-        raise ValueError(f"simulate: lanes must be in 1..{MAX_BLOCK_DIM}, got {lanes}")
-    if lanes is not None and lanes > 1 and block_dim is not None:
-        raise ValueError("simulate: block_dim (snakes per block) needs lanes=1, got "
-                         f"lanes={lanes}")
+    if lanes is not None and int(lanes) not in LANES:
+        raise ValueError(f"simulate: lanes must be one of {LANES}, got {lanes}")
+    if lanes is not None and block_dim is not None and int(block_dim) % int(lanes):
+        raise ValueError(f"simulate: block_dim must be a multiple of lanes={lanes}, got "
+                         f"{block_dim}")
 
     def run(part: np.ndarray, on: str, n_threads: int | None) -> Rollout:
         return _launch(part, snake, dead, box_pad, n_boxes, on, record == "segments",
@@ -296,16 +321,17 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     pop, steps = int(a.shape[0]), int(a.shape[1])
     dev = wp.get_device(device)
     device = str(dev)
-    if lanes is None:
-        lanes = 1 if dev.is_cpu or block_dim is not None else cuda_lanes(pop, dev.sm_count)
-    if lanes > 1 and dev.is_cpu and not wp.config.enable_cpu_blocks:
-        raise ValueError("simulate: lanes > 1 on the CPU needs wp.config.enable_cpu_blocks = True")
-    if lanes > 1:
-        block_dim = lanes  # one snake per block
-    elif dev.is_cpu:
-        block_dim = None  # a CPU launch runs its threads one after another: nothing to choose
+    if dev.is_cpu:
+        lanes = lanes or 1
+        if lanes > 1 and not wp.config.enable_cpu_blocks:
+            raise ValueError("simulate: lanes > 1 on the CPU needs "
+                             "wp.config.enable_cpu_blocks = True")
+        # a block is one snake; one lane runs its threads one after another
+        block_dim = lanes if lanes > 1 else None
     elif block_dim is None:
-        block_dim = cuda_block_dim(pop, dev.sm_count)
+        lanes, block_dim = cuda_launch(pop, dev.sm_count, lanes)
+    else:
+        lanes = lanes or 1
     kernel = simulate_kernel(lanes)
     _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
@@ -336,6 +362,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
         *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
         (J, int), (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
+        (lanes, wp.vec3),
     ]
     per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
         (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20)

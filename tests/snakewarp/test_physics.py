@@ -318,9 +318,9 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
     assert np.array_equal(contiguous.segments, transposed.segments)
 
 
-@pytest.mark.parametrize("lanes", [4, 16])
+@pytest.mark.parametrize("lanes", [2, 16])
 def test_lanes_sharing_a_snake_give_bit_identical_results(monkeypatch, lanes):
-    """The cooperative kernel (a block of ``lanes`` threads per snake) computes every value by
+    """The cooperative kernel (``lanes`` threads per snake) computes every value by
     the same operations as one thread per snake. Warp's CPU blocks run a block's lanes one after
     another between barriers, so a phase that read what another lane had not yet written would
     differ here. Bang-bang, random and non-finite tables in the challenging scene (boxes, walls,
@@ -347,19 +347,28 @@ def test_lanes_are_checked(monkeypatch):
     monkeypatch.setattr(wp.config, "enable_cpu_blocks", False)
     with pytest.raises(ValueError, match="enable_cpu_blocks"):
         simulate(tab, lanes=4)
-    with pytest.raises(ValueError, match="lanes"):
-        simulate(tab, lanes=0)
+    for bad in (0, 3, 64):
+        with pytest.raises(ValueError, match="lanes must be one of"):
+            simulate(tab, lanes=bad)
     with pytest.raises(ValueError, match="block_dim"):
         simulate(tab, lanes=4, block_dim=2)
 
 
 @pytest.mark.parametrize(("pop", "sms", "expected"),
-                         [(1, 132, 16), (1056, 132, 16), (1057, 132, 1), (20000, 132, 1),
-                          (3, 0, 16)])
-def test_cuda_lanes_share_snakes_that_have_a_warp_each(pop, sms, expected):
-    from snakewarp.physics._simulate import cuda_lanes
+                         [(1, 132, (16, 16)), (528, 132, (16, 16)), (529, 132, (8, 32)),
+                          (2112, 132, (8, 32)), (2113, 132, (4, 32)), (4000, 132, (4, 32)),
+                          (8448, 132, (2, 32)), (8449, 132, (1, 32)), (20000, 132, (1, 160)),
+                          (3, 0, (16, 16))])
+def test_cuda_launch_shares_warps_once_snakes_outnumber_the_schedulers(pop, sms, expected):
+    """A snake has a block (warp) and 16 lanes of its own while each of the 4 schedulers of an
+    SM can give one a warp; beyond that snakes share warps, with lanes halving so that the
+    launch stays one warp per scheduler."""
+    from snakewarp.physics._simulate import cuda_launch
 
-    assert cuda_lanes(pop, sms) == expected
+    assert cuda_launch(pop, sms) == expected
+    assert cuda_launch(pop, sms, lanes=4)[0] == 4
+    assert cuda_launch(500, 132, lanes=4) == (4, 4)
+    assert cuda_launch(5000, 132, lanes=4) == (4, 32)
 
 
 @pytest.mark.parametrize(
