@@ -65,6 +65,23 @@ KIND_FORCE = wp.constant(2.0)  # saturated motor: fixed lambda = +-tau_max h^2
 KIND_LIMIT = wp.constant(3.0)  # axis at its hard limit: equality row at the limit
 COMPLIANCE = wp.constant(1.0e-3)
 ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
+#: phases of a substep (and the control-step diagnostics) that ``simulate_kernel(lanes, profile=True)``
+#: times, in order
+PHASES = ("diagnostics", "predict", "static_contacts", "joint_rows", "gram", "terms", "recursion", "middle", "back_substitution", "active_set", "apply", "self_contacts", "velocities", "velocity_pass")
+PH_DIAGNOSTICS = wp.constant(0)
+PH_PREDICT = wp.constant(1)
+PH_STATIC_CONTACTS = wp.constant(2)
+PH_JOINT_ROWS = wp.constant(3)
+PH_GRAM = wp.constant(4)
+PH_TERMS = wp.constant(5)
+PH_RECURSION = wp.constant(6)
+PH_MIDDLE = wp.constant(7)
+PH_BACK_SUBSTITUTION = wp.constant(8)
+PH_ACTIVE_SET = wp.constant(9)
+PH_APPLY = wp.constant(10)
+PH_SELF_CONTACTS = wp.constant(11)
+PH_VELOCITIES = wp.constant(12)
+PH_VELOCITY_PASS = wp.constant(13)
 
 
 @wp.func
@@ -580,8 +597,29 @@ def snake_sync(lanes: int):
     ...
 
 
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return clock64();
+#else
+return (long long)__builtin_readcyclecounter();
+#endif
+""")
+def cycles() -> wp.int64:
+    """The clock: the SM's cycle counter on a GPU, the core's time-stamp counter on the CPU."""
+    ...
+
+
+@wp.func
+def tick(prof: wp.array2d(dtype=wp.int64), s: int, lane: int, phase: int, since: wp.int64):
+    """Add the cycles from ``since`` to now to ``prof[s, phase]`` (lane 0 only); now."""
+    now = cycles()
+    if lane == 0:
+        prof[s, phase] = prof[s, phase] + (now - since)
+    return now
+
+
 @functools.cache
-def simulate_kernel(lanes: int) -> wp.Kernel:
+def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -595,11 +633,13 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
     results are bit-identical (tests check this on the CPU, whose fibres run a block's lanes
     one after another between barriers). Launch it on ``dim=[pop, lanes]`` with a block size
     that is a multiple of ``lanes`` (on the CPU: ``lanes``, one snake per block).
+    ``profile``: a variant for bench/phases.py that adds lane 0's clock cycles in each of
+    ``PHASES`` (barrier waits included) to ``prof[snake, phase]``.
     """
     coop = lanes > 1
 
-    @wp.kernel(name=f"simulate_snakes_{lanes}", module="unique" if coop else None,
-               enable_backward=False)
+    @wp.kernel(name=f"simulate_snakes_{lanes}{'_profile' if profile else ''}",
+               module="unique" if coop or profile else None, enable_backward=False)
     def simulate_snakes(
         angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
         dead: wp.array(dtype=int),  # [joints] 1 = actuators dead (limp)
@@ -678,6 +718,7 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
         max_excess: wp.array(dtype=float),  # [pop] rad
         max_speed: wp.array(dtype=float),  # [pop] m/s
         torque: wp.array2d(dtype=float),  # [pop, 2]: worst servo impulse / (tau_max h), share over
+        prof: wp.array2d(dtype=wp.int64),  # [pop, len(PHASES)] cycles (profile only)
     ):
         s, lane = wp.tid()
         s = s + offset
@@ -709,6 +750,9 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
         servo_over = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
         nc = int(0)  # noqa: UP018, RUF046 (contacts this substep; counted on lane 0)
 
+        if wp.static(profile):
+            t_mark = wp.int64(0)
+            t_mark = cycles()
         for step in range(n_steps + 1):
             if wp.static(coop):
                 snake_sync(wp.static(lanes))
@@ -746,6 +790,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                 break
             if wp.static(coop):
                 snake_sync(wp.static(lanes))
+            if wp.static(profile):
+                t_mark = tick(prof, s, lane, PH_DIAGNOSTICS, t_mark)
 
             for sub in range(substeps):
                 # ---- predict
@@ -758,6 +804,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                     qs[s, i] = rotate_by(qs[s, i], ws[s, i] * h)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
+                if wp.static(profile):
+                    t_mark = tick(prof, s, lane, PH_PREDICT, t_mark)
 
                 # ---- contacts, position pass. Each body remembers its deepest static contact
                 # (ground or box): the chain solve below may not move it along that normal, nor
@@ -802,6 +850,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                                 nc += 1
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
+                if wp.static(profile):
+                    t_mark = tick(prof, s, lane, PH_STATIC_CONTACTS, t_mark)
                 # ---- joints: attachment, twist, motors and limits of the whole chain, solved
                 # directly
                 for j in range(lane, n_joints, wp.static(lanes)):
@@ -869,6 +919,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                     b_rel[s, i] = 1  # every joint's blocks are new
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
+                if wp.static(profile):
+                    t_mark = tick(prof, s, lane, PH_JOINT_ROWS, t_mark)
                 # block Cholesky of the tridiagonal J W J^T dlam = -C, eliminated from both ends
                 # of the chain towards the middle joint at once (a twisted factorisation: half
                 # the serial recursion), only where something changed: the head side from joint
@@ -884,6 +936,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                             chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
+                    if wp.static(profile):
+                        t_mark = tick(prof, s, lane, PH_GRAM, t_mark)
                     # each joint's own terms ...
                     for j in range(top + lane, bot + 1, wp.static(lanes)):
                         m = j_mask[s, j]
@@ -898,6 +952,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         j_dm[s, j] = mask_sym(j_d[s, j], m)
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
+                    if wp.static(profile):
+                        t_mark = tick(prof, s, lane, PH_TERMS, t_mark)
                     # ... then the two recursions towards the middle: step t < n_top eliminates
                     # head-side joint top + t into its successor, the others tail-side joints
                     # from bot down; lane 0 takes the head side, lane 1 the tail side (one thread
@@ -932,6 +988,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         factor(j_l, j_y, s, j, dm, rhs)
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
+                    if wp.static(profile):
+                        t_mark = tick(prof, s, lane, PH_RECURSION, t_mark)
                     if lane == 0:
                         dm = j_dm[s, mid]
                         rhs = j_rhs[s, mid]
@@ -944,6 +1002,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         j_lam[s, mid] = upper_solve(j_l[s, mid], j_y[s, mid])
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
+                    if wp.static(profile):
+                        t_mark = tick(prof, s, lane, PH_MIDDLE, t_mark)
                     # back substitution from the middle outwards: step u < mid solves head-side
                     # joint mid - 1 - u, the others tail-side joints from mid + 1 on
                     u0 = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
@@ -966,6 +1026,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         back_solve(j_l, j_x, j_y, j_lam, s, j, edge, j_lam[s, nb])
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
+                    if wp.static(profile):
+                        t_mark = tick(prof, s, lane, PH_BACK_SUBSTITUTION, t_mark)
                     if sweep == sweeps - 1:
                         break
                     # active set: motor torque limits, then angle limits of unpowered axes
@@ -1042,6 +1104,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                         b_rel[s, i] = released
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
+                    if wp.static(profile):
+                        t_mark = tick(prof, s, lane, PH_ACTIVE_SET, t_mark)
                     # where to refactor from: a joint's change touches its neighbours' rows too, a
                     # released body its two joints (whose blocks the next sweep recomputes)
                     top = mid
@@ -1097,6 +1161,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                     j_sat[s, j] = sat
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
+                if wp.static(profile):
+                    t_mark = tick(prof, s, lane, PH_APPLY, t_mark)
 
                 # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and
                 # opposite
@@ -1124,6 +1190,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                                 xs[s, k] = xb - n * (0.5 * pen)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
+                if wp.static(profile):
+                    t_mark = tick(prof, s, lane, PH_SELF_CONTACTS, t_mark)
 
                 # ---- velocities from positions
                 for i in range(lane, n_seg, wp.static(lanes)):
@@ -1135,6 +1203,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                     ws[s, i] = w
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
+                if wp.static(profile):
+                    t_mark = tick(prof, s, lane, PH_VELOCITIES, t_mark)
 
                 # ---- velocity pass: dynamic friction and restitution
                 if lane == 0:
@@ -1196,6 +1266,8 @@ def simulate_kernel(lanes: int) -> wp.Kernel:
                             ws[s, b] = wb
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
+                if wp.static(profile):
+                    t_mark = tick(prof, s, lane, PH_VELOCITY_PASS, t_mark)
 
         # servo statistics were gathered on every lane; the rest on lane 0
         if wp.static(coop):

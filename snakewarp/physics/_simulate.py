@@ -11,7 +11,7 @@ from typing import Literal
 import numpy as np
 import warp as wp
 
-from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, simulate_kernel
+from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, PHASES, simulate_kernel
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
 
@@ -46,6 +46,8 @@ class Rollout:
         ``max_torque_nm * h`` (1 = saturated; above 1 where the joint solve's active set did not
         settle within its sweeps, see the physics README).
     over_torque_share: float32 [pop] share of servo-substeps above 1.05 times the limit.
+    phase_cycles: int64 [pop, len(PHASES)] clock cycles of each snake's first lane in each
+        phase of the kernel, or None unless profiled (``simulate(..., profile=True)``).
     """
 
     com: np.ndarray
@@ -56,6 +58,7 @@ class Rollout:
     max_speed_m_s: np.ndarray
     max_torque_ratio: np.ndarray | None = None
     over_torque_share: np.ndarray | None = None
+    phase_cycles: np.ndarray | None = None
 
 
 def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
@@ -215,6 +218,7 @@ def simulate(
     threads: int | None = None,
     block_dim: int | None = None,
     lanes: int | None = None,
+    profile: bool = False,
 ) -> Rollout:
     """Simulate a population of snakes for ``steps = angles.shape[1]`` control steps.
 
@@ -235,6 +239,8 @@ def simulate(
         share each snake (``simulate_kernel``), with the same results bit for bit; on the CPU
         that needs ``wp.config.enable_cpu_blocks`` (tests use it to check the cooperative
         kernel).
+    profile: run the kernel's profiling variant, which fills ``Rollout.phase_cycles`` (a
+        benchmark aid, bench/phases.py; the other results are the same).
     Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
     """
     snake = SnakeConfig() if snake is None else snake
@@ -268,7 +274,7 @@ def simulate(
 
     def run(part: np.ndarray, on: str, n_threads: int | None) -> Rollout:
         return _launch(part, snake, dead, box_pad, n_boxes, on, record == "segments",
-                       float(drop_height_m), n_threads, block_dim, lanes)
+                       float(drop_height_m), n_threads, block_dim, lanes, profile)
 
     check_device(device)
     parts = device.split("+")
@@ -316,7 +322,7 @@ def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Roll
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
             n_boxes: int, device: str, rec: bool, drop_height_m: float, threads: int | None,
-            block_dim: int | None, lanes: int | None) -> Rollout:
+            block_dim: int | None, lanes: int | None, profile: bool = False) -> Rollout:
     """One launch of the whole of ``a`` on one Warp device (CPU: split over host threads)."""
     pop, steps = int(a.shape[0]), int(a.shape[1])
     dev = wp.get_device(device)
@@ -332,7 +338,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         lanes, block_dim = cuda_launch(pop, dev.sm_count, lanes)
     else:
         lanes = lanes or 1
-    kernel = simulate_kernel(lanes)
+    kernel = simulate_kernel(lanes, profile)
     _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
     cap = n * CONTACTS_PER_SEGMENT
@@ -380,6 +386,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     d_exc = z(pop, float)
     d_speed = z(pop, float)
     d_torque = z((pop, 2), float)
+    d_prof = wp.zeros((pop if profile else 1, len(PHASES)), dtype=wp.int64, device=device)
 
     def args(offset: int) -> list:
         return [
@@ -414,6 +421,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
             d_exc,
             d_speed,
             d_torque,
+            d_prof,
         ]
 
     if wp.get_device(device).is_cpu:
@@ -455,4 +463,5 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         max_speed_m_s=d_speed.numpy().astype(np.float32),
         max_torque_ratio=torque[:, 0].copy(),
         over_torque_share=torque[:, 1].copy(),
+        phase_cycles=d_prof.numpy() if profile else None,
     )

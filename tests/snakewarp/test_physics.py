@@ -576,3 +576,16 @@ def test_memory_check_counts_what_the_cuda_pool_holds_as_free(monkeypatch):
     assert gpu.threshold == 2**62  # the pool's own setting is restored
     with pytest.raises(MemoryError, match=r"40.0 GiB are free"):
         _simulate._check_fits(2000, 20 * 2**20, "cuda:0")  # 39 GiB > 90 % of 40
+
+
+def test_profiled_kernel_gives_the_same_results_and_counts_every_phase():
+    """bench/phases.py's variant reads the clock between phases and changes nothing else."""
+    from snakewarp.physics._kernels import PHASES
+
+    snake = SnakeConfig(n_steps=5)
+    tab = np.stack([_sidewinding(snake, 1.0, steps=5)] * 2)
+    plain = simulate(tab, snake, scene=Scene.challenging(snake, seed=2))
+    prof = simulate(tab, snake, scene=Scene.challenging(snake, seed=2), profile=True)
+    assert np.array_equal(plain.com, prof.com) and plain.phase_cycles is None
+    assert prof.phase_cycles.shape == (2, len(PHASES))
+    assert (prof.phase_cycles > 0).all()

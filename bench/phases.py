@@ -1,0 +1,69 @@
+"""Where a snake's time goes: clock cycles of each phase of the physics kernel, per launch shape.
+
+    python bench/phases.py [--device cuda:0] [--pops 200 4000 20000] [--steps 60]
+
+Runs ``simulate(..., profile=True)`` (``simulate_kernel``'s profiling variant: each snake's first
+lane reads the clock after every phase, barrier waits included, so the phases add up to its
+critical path) on random serpenoid tables at the launch shape ``simulate`` picks for each
+population, and prints each phase's share of the cycles summed over the snakes, with the
+kernel's wall time beside the profiled variant's (what the clock reads cost). On the CPU it
+profiles one thread per snake.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.throughput import gait_tables
+from snakewarp.physics import _simulate as sim
+from snakewarp.physics import simulate
+from snakewarp.physics._kernels import PHASES
+from snakewarp.snake import SnakeConfig
+
+
+def timed(tables, snake, device, profile):
+    simulate(tables[:, :1], snake, device=device, profile=profile)  # compile and load
+    t0 = time.perf_counter()
+    out = simulate(tables, snake, device=device, profile=profile)
+    return time.perf_counter() - t0, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--pops", nargs="+", type=int, default=[200, 4000, 20000])
+    ap.add_argument("--steps", type=int, default=60)
+    args = ap.parse_args()
+    import warp as wp
+
+    dev = wp.get_device(args.device)
+    snake = SnakeConfig(n_steps=args.steps)
+    rng = np.random.default_rng(0)
+    cols, rows = [], {}
+    for pop in args.pops:
+        tables = gait_tables(snake, pop, rng)
+        plain_s, plain = timed(tables, snake, args.device, False)
+        prof_s, prof = timed(tables, snake, args.device, True)
+        assert np.array_equal(plain.com, prof.com), "the profiled kernel changed the results"
+        cyc = prof.phase_cycles.sum(axis=0).astype(float)
+        shape = "1 x 1" if dev.is_cpu else "{} x {}".format(*sim.cuda_launch(pop, dev.sm_count))
+        cols.append(f"{pop} ({shape}): {plain_s:.2f} s, profiled {prof_s:.2f} s")
+        for name, c in zip(PHASES, cyc):
+            rows.setdefault(name, []).append(100.0 * c / cyc.sum())
+    print(f"# {dev.name}; {args.steps} control steps x {snake.substeps} substeps; share of "
+          "each snake's first-lane cycles (%); columns: population (lanes x threads per block)")
+    print("| phase | " + " | ".join(cols) + " |")
+    print("|---|" + "---|" * len(cols))
+    for name in sorted(rows, key=lambda n: -rows[n][0]):
+        print(f"| {name} | " + " | ".join(f"{v:.1f}" for v in rows[name]) + " |")
+
+
+if __name__ == "__main__":
+    main()
