@@ -247,7 +247,10 @@ def experiment(
     set_: Optional[list[str]] = typer.Option(None, "--set", help=SET_HELP),
     out: Optional[Path] = typer.Option(None, help="experiment directory (runs/<name>)"),
     resume: bool = typer.Option(False, help="continue an interrupted experiment"),
-    backend: str = typer.Option("local", help="local (one process, batched) or ray"),
+    backend: str = typer.Option("local", help="local (this machine, batched) or ray"),
+    processes: Optional[int] = typer.Option(
+        None, help="local backend: host processes that share the runs' GP work (default: on "
+                   "a GPU one per run up to the cores but one; on the CPU 1)"),
     ray_address: Optional[str] = typer.Option(None, help="existing Ray cluster to join"),
     batch: int = typer.Option(1, help="runs per Ray task"),
     report: bool = typer.Option(True, help="write the report when all runs are done"),
@@ -271,6 +274,8 @@ def experiment(
         preset(name)
         if backend not in ("local", "ray"):
             raise ValueError(f"unknown backend {backend!r}; valid: local, ray")
+        if processes is not None and processes < 1:
+            raise ValueError(f"--processes must be at least 1, got {processes}")
         base = load_config(config) if config else EvolveConfig()
         overrides = {"gp.population_size": population, "gp.max_generations": generations,
                      "gp.target_fitness": target, "snake.n_steps": steps, "seed": seed,
@@ -311,7 +316,7 @@ def experiment(
 
             wp.init()  # before the live display, so Warp's start-up warnings do not tear it
             with GenerationProgress(plain=plain) as progress:
-                run_local(specs, on_generation=progress)
+                run_local(specs, on_generation=progress, processes=processes)
     except KeyboardInterrupt:
         typer.secho(f"interrupted: continue with `snakewarp experiment {name} --out {out} "
                     "--resume`", err=True, fg="yellow")

@@ -86,15 +86,28 @@ class SnakeEvaluator:
         picks its perturbations when they are resampled."""
         if len(phenotypes) == 0:
             return np.zeros(0)
-        if self.replicas == 1:
-            return self.score(self.rollout(phenotypes))
+        return self.fitness_of_trials(self.trials(phenotypes, generations))
+
+    def trials(self, phenotypes: Sequence[str],
+               generations: Sequence[int] | None = None) -> np.ndarray:
+        """float32 [len(phenotypes) * replicas, steps, joints, 2]: each phenotype's angle table
+        with its ``replicas`` perturbations (phenotype-major), as ``fitness_of_trials`` takes
+        them; see ``__call__``."""
         angles = angle_table(phenotypes, self.snake)
+        if self.replicas == 1:
+            return angles
         gens = [0] * len(phenotypes) if generations is None or not self.resample \
             else [int(g) for g in generations]
         noise = {g: self.perturbations(g) for g in sorted(set(gens))}
-        trials = (angles[:, None] + np.stack([noise[g] for g in gens]))
-        fit = self.score(self._simulate(trials.reshape(-1, *angles.shape[1:])))
-        return fit.reshape(len(phenotypes), self.replicas).mean(axis=1)
+        trials = angles[:, None] + np.stack([noise[g] for g in gens])
+        return trials.reshape(-1, *angles.shape[1:])
+
+    def fitness_of_trials(self, trials: np.ndarray) -> np.ndarray:
+        """Fitness float64 [len(trials) // replicas] of ``trials`` (from ``trials``, possibly
+        of several batches one after the other), in one launch."""
+        if len(trials) == 0:
+            return np.zeros(0)
+        return self.score(self._simulate(trials)).reshape(-1, self.replicas).mean(axis=1)
 
     def score(self, roll: Rollout) -> np.ndarray:
         """Fitness float64 [pop] of simulated trials; implausible ones score 0."""

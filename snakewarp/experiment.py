@@ -14,6 +14,7 @@ initial populations (common random numbers).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -172,8 +173,27 @@ def plan_experiment(name: str, exp_dir: str | Path, grammar_text: str, runs: int
     return specs
 
 
-def run_local(specs: Sequence[RunSpec], on_generation: GenerationCallback | None = None) -> None:
-    """Open every run in this process and advance them together to their ends."""
+def host_processes(specs: Sequence[RunSpec]) -> int:
+    """Host processes ``run_local`` spreads ``specs``' runs over by default: on a GPU one per
+    run up to the cores but one (the simulator's driver thread); on the CPU none (1: all in this
+    process), since the simulator needs every core there."""
+    if len(specs) < 2 or not any("cuda" in s.cfg.device for s in specs):
+        return 1
+    return max(1, min(len(specs), (os.cpu_count() or 1) - 1))
+
+
+def run_local(specs: Sequence[RunSpec], on_generation: GenerationCallback | None = None,
+              processes: int | None = None) -> None:
+    """Advance every run together to its end, each generation of all of them in one launch per
+    setting. ``processes`` (default ``host_processes``): above 1, the runs' host work (variation,
+    LMS, angle tables, checkpoints) is spread over that many processes
+    (``snakewarp.host_processes``; callbacks then get a ``RunRef``), with the same results."""
+    processes = host_processes(specs) if processes is None else processes
+    if processes > 1:
+        from snakewarp.host_processes import run_in_processes
+
+        run_in_processes(specs, processes, on_generation)
+        return
     runs: list[Run] = []
     try:
         for spec in specs:

@@ -17,6 +17,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from importlib import metadata
 from pathlib import Path
 
@@ -179,8 +180,8 @@ def _record(run: Run, stats: lpcsg.GenerationStats, n_evaluated: int, seconds: f
     return rec
 
 
-def _evaluate(jobs: list[tuple[int, SnakeEvaluator, list[str], list[int]]]) -> list[np.ndarray]:
-    """Fitness of each (worker, evaluator, phenotypes, their runs' generations) job; the jobs of
+def _evaluate(jobs: list[tuple[int, Callable[[], np.ndarray]]]) -> list[np.ndarray]:
+    """The fitness arrays of (worker, job) pairs, each job one simulator launch; the jobs of
     different workers run concurrently (one host thread per worker), those of one worker one
     after the other."""
     by_worker: dict[int, list[int]] = {}
@@ -190,8 +191,7 @@ def _evaluate(jobs: list[tuple[int, SnakeEvaluator, list[str], list[int]]]) -> l
 
     def work(indices: list[int]) -> None:
         for i in indices:
-            _, evaluator, phenotypes, generations = jobs[i]
-            out[i] = evaluator(phenotypes, generations)
+            out[i] = jobs[i][1]()
 
     if len(by_worker) <= 1:
         for indices in by_worker.values():
@@ -221,9 +221,9 @@ def advance(runs: Sequence[Run], evaluators: dict[tuple, SnakeEvaluator],
             evaluators[key] = SnakeEvaluator.from_config(group[0].cfg)
         asked = [run.engine.ask(run.state) for run in group]
         asked_by_group.append(asked)
-        jobs.append((worker, evaluators[key],
-                     [lpcsg.phenotype(t) for trees in asked for t in trees],
-                     [run.state.generation for run, trees in zip(group, asked) for _ in trees]))
+        jobs.append((worker, partial(
+            evaluators[key], [lpcsg.phenotype(t) for trees in asked for t in trees],
+            [run.state.generation for run, trees in zip(group, asked) for _ in trees])))
     results = _evaluate(jobs)
     for group, asked, fit in zip(groups.values(), asked_by_group, results):
         offsets = np.cumsum([0] + [len(a) for a in asked])

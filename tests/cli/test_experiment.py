@@ -125,6 +125,24 @@ def test_runs_dealt_over_several_workers_give_the_same_results(fig5, tmp_path):
         assert comparable(out / "runs" / run) == comparable(src / "runs" / run)
 
 
+def test_runs_spread_over_host_processes_give_the_same_results(fig5, tmp_path):
+    """Two host processes own the runs' GP work; this process simulates every generation."""
+    src, cfg = fig5
+    out = tmp_path / "two-processes"
+    r = _experiment("fig5-any", out, cfg, "--processes", "2", "--no-report")
+    assert r.exit_code == 0, r.output
+    assert "gen" in r.output  # progress lines come back from the host processes' runs
+    for run in ("lms-0", "lms-1", "canonical-0", "canonical-1"):
+        assert comparable(out / "runs" / run) == comparable(src / "runs" / run)
+        assert (out / "runs" / run / "done").exists()
+    r = _experiment("fig5-any", out, cfg, "--processes", "0")
+    assert r.exit_code == 2 and "--processes" in r.output
+    # a host process's error reaches the user as it would from this process
+    (out / "runs" / "lms-1" / "config.json").write_text('{"gp": {"population_size": -3}}')
+    r = _experiment("fig5-any", out, cfg, "--processes", "2", "--resume", "--no-report")
+    assert r.exit_code == 2 and "lms-1/config.json" in r.output, r.output
+
+
 def test_bad_device_is_named(tmp_path, tiny_config):
     r = _experiment("fig5-any", tmp_path / "x", tiny_config, "--devices", "cpu,gpu7")
     assert r.exit_code == 2 and "device" in r.output
