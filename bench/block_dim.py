@@ -38,13 +38,14 @@ def candidates(pop: int, sm_count: int) -> list[int]:
     return sorted(powers | {sim.cuda_block_dim(pop, sm_count), per_sm})
 
 
-def precompile(shapes: list[tuple[int, int]], device: str) -> None:
-    """Build every (lanes, block size) variant of the physics kernel at once, one process each."""
+def precompile(shapes: list[tuple[int, int]], device: str, profile: bool = False) -> None:
+    """Build every (lanes, block size) variant of the physics kernel (its profiling variant with
+    ``profile``) at once, one process each."""
     code = (
         "import sys, warp as wp; wp.config.quiet = True; "
         "from snakewarp.physics._kernels import simulate_kernel; "
-        f"wp.load_module(simulate_kernel(int(sys.argv[1])).module, device='{device}', "
-        "block_dim=int(sys.argv[2]))"
+        f"wp.load_module(simulate_kernel(int(sys.argv[1]), {profile}).module, "
+        f"device='{device}', block_dim=int(sys.argv[2]))"
     )
     procs = [subprocess.Popen([sys.executable, "-c", code, str(lanes), str(b)])
              for lanes, b in shapes]

@@ -5,6 +5,8 @@ with every run's population evaluated in one launch per generation, and report t
 
 Baseline measured in the same run: the first generation of all runs simulated one launch per
 run (what running the runs one after the other would cost), against the one batched launch.
+``--processes 1`` keeps every run's GP work in this process (the baseline of
+``snakewarp.host_processes``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from bench.block_dim import warm_up  # noqa: E402
 from lpcsg import stats  # noqa: E402
 from snakewarp.config import EvolveConfig, merge  # noqa: E402
 from snakewarp.evaluate import SnakeEvaluator  # noqa: E402
-from snakewarp.experiment import plan_experiment, run_local, spread  # noqa: E402
+from snakewarp.experiment import host_processes, plan_experiment, run_local, spread  # noqa: E402
 from snakewarp.rundir import read_json  # noqa: E402
 
 
@@ -37,6 +39,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--name", default="fig5-any")
     ap.add_argument("--out", default=None, help="keep the experiment here (default: temp)")
+    ap.add_argument("--processes", type=int, default=None,
+                    help="host processes for the runs' GP work (default: run_local's)")
     args = ap.parse_args(argv)
     devices = args.devices.split(",") if args.devices else [args.device]
     cfg = merge(EvolveConfig(), {"device": devices[0], "gp.population_size": args.population,
@@ -65,8 +69,9 @@ def main(argv=None) -> int:
         ev0([x for p in pops for x in p])
         t_batched = time.perf_counter() - t0
 
+        processes = host_processes(specs) if args.processes is None else args.processes
         t0 = time.perf_counter()
-        run_local(specs)
+        run_local(specs, processes=processes)
         total = time.perf_counter() - t0
 
         curves, evals, gens = {}, {}, {}
@@ -80,7 +85,7 @@ def main(argv=None) -> int:
     target, M, G = cfg.gp.target_fitness, args.population, args.generations + 1
     print(f"\n{args.name}: {args.runs} runs x {list(curves)} on {','.join(devices)}, "
           f"population {M}, up to {args.generations} generations, {args.steps}-step trials")
-    print(f"total wall time {total:.1f} s")
+    print(f"total wall time {total:.1f} s ({processes} host processes for the runs' GP work)")
     print(f"generation 0 of all {len(specs)} runs: {t_separate:.2f} s as {len(specs)} launches, "
           f"{t_batched:.2f} s as one launch  (x{t_separate / t_batched:.1f})")
     print(f"\n{'variant':10s} {'success':>8s} {'mean gens':>10s} {'I_min z=0.9':>12s} "

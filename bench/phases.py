@@ -21,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench.block_dim import precompile
 from bench.throughput import gait_tables
 from snakewarp.physics import _simulate as sim
 from snakewarp.physics import simulate
@@ -45,6 +46,10 @@ def main() -> None:
 
     dev = wp.get_device(args.device)
     snake = SnakeConfig(n_steps=args.steps)
+    if not dev.is_cpu:  # every variant at once, in parallel processes
+        shapes = sorted({sim.cuda_launch(p, dev.sm_count) for p in args.pops})
+        for profile in (False, True):
+            precompile(shapes, args.device, profile)
     rng = np.random.default_rng(0)
     cols, rows = [], {}
     for pop in args.pops:
