@@ -77,7 +77,7 @@ def _serve(conn: Connection, specs: Sequence[RunSpec]) -> None:
     except BaseException as e:  # noqa: BLE001 (sent to the parent, which re-raises it)
         try:
             conn.send(("error", e, traceback.format_exc()))
-        except Exception:  # noqa: BLE001 (an exception that does not pickle)
+        except Exception:  # noqa: BLE001 (an exception that cannot be sent)
             conn.send(("error", RuntimeError(str(e)), traceback.format_exc()))
     finally:
         for r in runs:
