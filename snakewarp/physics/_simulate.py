@@ -110,15 +110,15 @@ def cuda_block_dim(pop: int, sm_count: int) -> int:
     return min(-(-per_sm // 32) * 32, MAX_BLOCK_DIM)
 
 
-#: Hybrid launches ("cuda:N+cpu"): a GPU thread runs one snake about 10x slower than a host
-#: core (H100 with 16 host cores, 12 sweeps, bench/throughput.py: 1.25 s per 9 s trial at 200
-#: snakes, whatever the shape, against 129 ms per snake-trial on each of 15 busy host threads),
-#: so while the GPU runs its shortest launch a host core finishes this many snakes ...
-HOST_SNAKES_PER_CORE = 9
+#: Hybrid launches ("cuda:N+cpu"): the GPU's shortest launch takes as long as a host core
+#: needs for this many snakes (H200 with 16 host cores, bench/throughput.py,
+#: docs/results/h200-2026-12-13: 0.55 s per 9 s trial for 200 snakes, against 133 ms per
+#: snake-trial on each of 15 busy host threads) ...
+HOST_SNAKES_PER_CORE = 4
 #: ... and a saturated GPU simulates as many snakes at once as this many host cores per SM
-#: (same H100: 20,000 snakes in 10.7 s = 1,870 per second, against 7.75 per second on a core;
+#: (same H200: about 1,500 snakes per second from 4,000 on, against 7.5 per second on a core;
 #: 132 SMs)
-GPU_CORES_PER_SM = 1.83
+GPU_CORES_PER_SM = 1.5
 
 
 def host_share(pop: int, host_cores: int, sm_count: int) -> int:

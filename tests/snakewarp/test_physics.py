@@ -397,10 +397,10 @@ def test_block_dim_is_checked():
 
 @pytest.mark.parametrize(
     ("pop", "cores", "expected"),
-    # the host alone while it finishes within the GPU's floor (9 a core), then at least 9 a
-    # core or its share of the throughput (132 SMs of 1.83 host cores each)
-    [(1, 15, 1), (135, 15, 135), (136, 15, 135), (4000, 15, 234), (20000, 15, 1169),
-     (100, 1, 9), (5, 0, 5)],
+    # the host alone while it finishes within the GPU's floor (4 a core), then at least 4 a
+    # core or its share of the throughput (132 SMs of 1.5 host cores each)
+    [(1, 15, 1), (60, 15, 60), (61, 15, 60), (4000, 15, 282), (20000, 15, 1408),
+     (100, 1, 4), (4, 0, 4), (5, 0, 4)],
 )
 def test_host_share_of_a_hybrid_launch(pop, cores, expected):
     from snakewarp.physics._simulate import host_share
