@@ -6,8 +6,9 @@ Runs ``simulate(..., profile=True)`` (``simulate_kernel``'s profiling variant: e
 lane reads the clock after every phase, barrier waits included, so the phases add up to its
 critical path) on random serpenoid tables at the launch shape ``simulate`` picks for each
 population, and prints each phase's share of the cycles summed over the snakes, with the
-kernel's wall time beside the profiled variant's (what the clock reads cost). On the CPU it
-profiles one thread per snake.
+kernel's wall time beside the profiled variant's (what the clock reads cost), and how many
+active-set sweeps the joint solve makes a substep and how many of its block rows each
+refactors (the multiplier of the solve's phases). On the CPU it profiles one thread per snake.
 """
 
 from __future__ import annotations
@@ -59,7 +60,10 @@ def main() -> None:
         assert np.array_equal(plain.com, prof.com), "the profiled kernel changed the results"
         cyc = prof.phase_cycles.sum(axis=0).astype(float)
         shape = "1 x 1" if dev.is_cpu else "{} x {}".format(*sim.cuda_launch(pop, dev.sm_count))
-        cols.append(f"{pop} ({shape}): {plain_s:.2f} s, profiled {prof_s:.2f} s")
+        subs = args.steps * snake.substeps * pop
+        sweeps, refactored = prof.solver_sweeps.sum(axis=0)
+        cols.append(f"{pop} ({shape}): {plain_s:.2f} s, profiled {prof_s:.2f} s; "
+                    f"{sweeps / subs:.2f} sweeps a substep, {refactored / sweeps:.1f} rows each")
         for name, c in zip(PHASES, cyc):
             rows.setdefault(name, []).append(100.0 * c / cyc.sum())
     print(f"# {dev.name}; {args.steps} control steps x {snake.substeps} substeps; share of "

@@ -82,6 +82,7 @@ PH_APPLY = wp.constant(10)
 PH_SELF_CONTACTS = wp.constant(11)
 PH_VELOCITIES = wp.constant(12)
 PH_VELOCITY_PASS = wp.constant(13)
+N_PHASES = wp.constant(len(PHASES))
 
 
 @wp.func
@@ -634,7 +635,8 @@ def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
     one after another between barriers). Launch it on ``dim=[pop, lanes]`` with a block size
     that is a multiple of ``lanes`` (on the CPU: ``lanes``, one snake per block).
     ``profile``: a variant for bench/phases.py that adds lane 0's clock cycles in each of
-    ``PHASES`` (barrier waits included) to ``prof[snake, phase]``.
+    ``PHASES`` (barrier waits included) to ``prof[snake, phase]``, and counts the joint solve's
+    sweeps and the rows they refactor in ``prof[snake, N_PHASES]`` and ``[N_PHASES + 1]``.
     """
     coop = lanes > 1
 
@@ -718,7 +720,7 @@ def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
         max_excess: wp.array(dtype=float),  # [pop] rad
         max_speed: wp.array(dtype=float),  # [pop] m/s
         torque: wp.array2d(dtype=float),  # [pop, 2]: worst servo impulse / (tau_max h), share over
-        prof: wp.array2d(dtype=wp.int64),  # [pop, len(PHASES)] cycles (profile only)
+        prof: wp.array2d(dtype=wp.int64),  # [pop, N_PHASES + 2] cycles, sweeps, rows (profile)
     ):
         s, lane = wp.tid()
         s = s + offset
@@ -938,6 +940,9 @@ def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
                         snake_sync(wp.static(lanes))
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_GRAM, t_mark)
+                        if lane == 0:  # the solver's effort: sweeps, and rows each refactors
+                            prof[s, N_PHASES] = prof[s, N_PHASES] + wp.int64(1)
+                            prof[s, N_PHASES + 1] = prof[s, N_PHASES + 1] + wp.int64(bot - top + 1)
                     # each joint's own terms ...
                     for j in range(top + lane, bot + 1, wp.static(lanes)):
                         m = j_mask[s, j]

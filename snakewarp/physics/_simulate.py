@@ -48,6 +48,8 @@ class Rollout:
     over_torque_share: float32 [pop] share of servo-substeps above 1.05 times the limit.
     phase_cycles: int64 [pop, len(PHASES)] clock cycles of each snake's first lane in each
         phase of the kernel, or None unless profiled (``simulate(..., profile=True)``).
+    solver_sweeps: int64 [pop, 2] the joint solve's active-set sweeps over the trial and the
+        block rows they refactored, or None unless profiled.
     """
 
     com: np.ndarray
@@ -59,6 +61,7 @@ class Rollout:
     max_torque_ratio: np.ndarray | None = None
     over_torque_share: np.ndarray | None = None
     phase_cycles: np.ndarray | None = None
+    solver_sweeps: np.ndarray | None = None
 
 
 def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
@@ -386,7 +389,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     d_exc = z(pop, float)
     d_speed = z(pop, float)
     d_torque = z((pop, 2), float)
-    d_prof = wp.zeros((pop if profile else 1, len(PHASES)), dtype=wp.int64, device=device)
+    d_prof = wp.zeros((pop if profile else 1, len(PHASES) + 2), dtype=wp.int64, device=device)
 
     def args(offset: int) -> list:
         return [
@@ -463,5 +466,6 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         max_speed_m_s=d_speed.numpy().astype(np.float32),
         max_torque_ratio=torque[:, 0].copy(),
         over_torque_share=torque[:, 1].copy(),
-        phase_cycles=d_prof.numpy() if profile else None,
+        phase_cycles=d_prof.numpy()[:, :len(PHASES)] if profile else None,
+        solver_sweeps=d_prof.numpy()[:, len(PHASES):] if profile else None,
     )

@@ -589,3 +589,6 @@ def test_profiled_kernel_gives_the_same_results_and_counts_every_phase():
     assert np.array_equal(plain.com, prof.com) and plain.phase_cycles is None
     assert prof.phase_cycles.shape == (2, len(PHASES))
     assert (prof.phase_cycles > 0).all()
+    sweeps, rows = prof.solver_sweeps.T  # at least one sweep a substep, at most 14 rows each
+    assert (sweeps >= 5 * snake.substeps).all() and (sweeps <= rows).all()
+    assert (rows <= snake.n_joints * sweeps).all()
