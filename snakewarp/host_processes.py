@@ -29,7 +29,7 @@ import numpy as np
 import lpcsg
 from snakewarp.config import EvolveConfig
 from snakewarp.evaluate import SnakeEvaluator
-from snakewarp.runner import GenerationCallback, _evaluate, _record, evaluator_key
+from snakewarp.runner import GenerationCallback, _evaluate, _record, evaluator_for, evaluator_key
 
 if TYPE_CHECKING:
     from snakewarp.experiment import RunSpec
@@ -60,12 +60,10 @@ def _serve(conn: Connection, specs: Sequence[RunSpec]) -> None:
                 for i, run in enumerate(runs):
                     if run.finished:
                         continue
-                    key = evaluator_key(run.cfg)
-                    ev = evaluators.setdefault(key, SnakeEvaluator.from_config(run.cfg))
+                    ev = evaluator_for(evaluators, run.cfg)
                     phenotypes = [lpcsg.phenotype(t) for t in run.engine.ask(run.state)]
                     asked[i] = len(phenotypes)
-                    out.append((i, key, ev.trials(phenotypes,
-                                                  [run.state.generation] * len(phenotypes))))
+                    out.append((i, ev.trials(phenotypes, [run.state.generation] * len(phenotypes))))
                 conn.send(("asked", out))
             else:  # ("tell", {run index: fitness}, seconds)
                 recs = []
@@ -142,16 +140,16 @@ def run_in_processes(specs: Sequence[RunSpec], processes: int,
             # the runs that share a setting and a worker (device) are simulated together
             groups: dict[tuple, list] = {}
             for k in active:
-                for i, key, trials in _receive(conns[k], "asked"):
-                    groups.setdefault((key, refs[k][i].worker), []).append((k, i, trials))
+                for i, trials in _receive(conns[k], "asked"):
+                    ref = refs[k][i]
+                    groups.setdefault((evaluator_key(ref.cfg), ref.worker), []).append(
+                        (k, i, trials))
             jobs, replicas = [], []
-            for (key, worker), members in groups.items():
-                ev = evaluators.get(key)
-                if ev is None:
-                    k, i, _ = members[0]
-                    ev = evaluators[key] = SnakeEvaluator.from_config(refs[k][i].cfg)
-                jobs.append((worker, partial(ev.fitness_of_trials,
-                                             np.concatenate([m[2] for m in members]))))
+            for members in groups.values():
+                ref = refs[members[0][0]][members[0][1]]
+                ev = evaluator_for(evaluators, ref.cfg)
+                jobs.append((ref.worker, partial(ev.fitness_of_trials,
+                                                 np.concatenate([m[2] for m in members]))))
                 replicas.append(ev.replicas)
             fits: dict[int, dict[int, np.ndarray]] = {k: {} for k in active}
             for members, per_trial, fit in zip(groups.values(), replicas, _evaluate(jobs)):

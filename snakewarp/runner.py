@@ -63,6 +63,16 @@ def evaluator_key(cfg: EvolveConfig) -> tuple:
             cfg.device, cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample)
 
 
+def evaluator_for(evaluators: dict[tuple, SnakeEvaluator],
+                  cfg: EvolveConfig) -> SnakeEvaluator:
+    """The evaluator of ``cfg``'s setting in ``evaluators`` (keyed by ``evaluator_key``),
+    made and kept there on first use."""
+    key = evaluator_key(cfg)
+    if key not in evaluators:
+        evaluators[key] = SnakeEvaluator.from_config(cfg)
+    return evaluators[key]
+
+
 @dataclass
 class Run:
     """One GP run: its folder, engine, current state and statistics history."""
@@ -216,13 +226,12 @@ def advance(runs: Sequence[Run], evaluators: dict[tuple, SnakeEvaluator],
             groups.setdefault((evaluator_key(run.cfg), run.worker), []).append(run)
     t0 = time.perf_counter()
     jobs, asked_by_group = [], []
-    for (key, worker), group in groups.items():
-        if key not in evaluators:
-            evaluators[key] = SnakeEvaluator.from_config(group[0].cfg)
+    for group in groups.values():
+        evaluator = evaluator_for(evaluators, group[0].cfg)
         asked = [run.engine.ask(run.state) for run in group]
         asked_by_group.append(asked)
-        jobs.append((worker, partial(
-            evaluators[key], [lpcsg.phenotype(t) for trees in asked for t in trees],
+        jobs.append((group[0].worker, partial(
+            evaluator, [lpcsg.phenotype(t) for trees in asked for t in trees],
             [run.state.generation for run, trees in zip(group, asked) for _ in trees])))
     results = _evaluate(jobs)
     for group, asked, fit in zip(groups.values(), asked_by_group, results):

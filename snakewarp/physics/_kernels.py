@@ -65,9 +65,11 @@ KIND_FORCE = wp.constant(2.0)  # saturated motor: fixed lambda = +-tau_max h^2
 KIND_LIMIT = wp.constant(3.0)  # axis at its hard limit: equality row at the limit
 COMPLIANCE = wp.constant(1.0e-3)
 ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
-#: phases of a substep (and the control-step diagnostics) that ``simulate_kernel(lanes, profile=True)``
-#: times, in order
-PHASES = ("diagnostics", "predict", "static_contacts", "joint_rows", "gram", "terms", "recursion", "middle", "back_substitution", "active_set", "apply", "self_contacts", "velocities", "velocity_pass")
+#: phases of a substep (and the control-step diagnostics) that
+#: ``simulate_kernel(lanes, profile=True)`` times, in order
+PHASES = ("diagnostics", "predict", "static_contacts", "joint_rows", "gram", "terms", "recursion",
+          "middle", "back_substitution", "active_set", "apply", "self_contacts", "velocities",
+          "velocity_pass")
 PH_DIAGNOSTICS = wp.constant(0)
 PH_PREDICT = wp.constant(1)
 PH_STATIC_CONTACTS = wp.constant(2)

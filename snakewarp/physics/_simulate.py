@@ -180,7 +180,8 @@ def cuda_launch(pop: int, sm_count: int, lanes: int | None = None) -> tuple[int,
     alone = pop <= SCHEDULERS_PER_SM * sms  # every snake can have a scheduler's warp
     if lanes is None:
         lanes = COOP_LANES if alone else 1
-        while not alone and lanes < SHARED_LANES and pop * lanes * 2 <= SCHEDULERS_PER_SM * 32 * sms:
+        fits = SCHEDULERS_PER_SM * 32 * sms  # threads: one warp per scheduler
+        while not alone and lanes < SHARED_LANES and pop * lanes * 2 <= fits:
             lanes *= 2
     if lanes == 1:
         return 1, cuda_block_dim(pop, sms)
