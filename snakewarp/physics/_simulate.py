@@ -243,8 +243,9 @@ def simulate(
         share each snake (``simulate_kernel``), with the same results bit for bit; on the CPU
         that needs ``wp.config.enable_cpu_blocks`` (tests use it to check the cooperative
         kernel).
-    profile: run the kernel's profiling variant, which fills ``Rollout.phase_cycles`` (a
-        benchmark aid, bench/phases.py; the other results are the same).
+    profile: run the kernel's profiling variant, which fills ``Rollout.phase_cycles`` and
+        ``Rollout.solver_sweeps`` (a benchmark aid, bench/phases.py; the other results are the
+        same).
     Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
     """
     snake = SnakeConfig() if snake is None else snake
@@ -336,7 +337,8 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         if lanes > 1 and not wp.config.enable_cpu_blocks:
             raise ValueError("simulate: lanes > 1 on the CPU needs "
                              "wp.config.enable_cpu_blocks = True")
-        # a block is one snake; one lane runs its threads one after another
+        # with lanes a block is one snake; without, a CPU launch runs its threads one after
+        # another and there is no block size to choose
         block_dim = lanes if lanes > 1 else None
     elif block_dim is None:
         lanes, block_dim = cuda_launch(pop, dev.sm_count, lanes)
@@ -458,6 +460,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         wp.synchronize_device(device)
 
     torque = d_torque.numpy().astype(np.float32)
+    prof = d_prof.numpy() if profile else None
     return Rollout(
         com=d_com.numpy().reshape(pop, steps + 1, 3).astype(np.float32),
         segments=d_segs.numpy().reshape(pop, steps + 1, n, 3).astype(np.float32) if rec else None,
@@ -467,6 +470,6 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         max_speed_m_s=d_speed.numpy().astype(np.float32),
         max_torque_ratio=torque[:, 0].copy(),
         over_torque_share=torque[:, 1].copy(),
-        phase_cycles=d_prof.numpy()[:, :len(PHASES)] if profile else None,
-        solver_sweeps=d_prof.numpy()[:, len(PHASES):] if profile else None,
+        phase_cycles=None if prof is None else prof[:, :len(PHASES)],
+        solver_sweeps=None if prof is None else prof[:, len(PHASES):],
     )
