@@ -1037,50 +1037,6 @@ def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
                         t_mark = tick(prof, s, lane, PH_BACK_SUBSTITUTION, t_mark)
                     if sweep == sweeps - 1:
                         break
-                    # active set: motor torque limits, then angle limits of unpowered axes
-                    for j in range(lane, n_joints, wp.static(lanes)):
-                        lam = j_lam[s, j]
-                        kind = j_kind[s, j]
-                        mask = j_mask[s, j]
-                        fix = j_fix[s, j]
-                        c = j_c[s, j]
-                        ang = j_ang[s, j]
-                        # the servo rows of J W J^T lambda: how far the solve moves each angle
-                        dc = servo_rows(j_d[s, j], lam, 0)
-                        if j > 0:
-                            dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
-                        if j < n_joints - 1:
-                            dc = dc + servo_rows(j_b[s, j + 1], j_lam[s, j + 1], 0)
-                        changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                        for k in range(2):
-                            row = 4 + k
-                            if kind[k] == KIND_MOTOR:
-                                acc = lam_acc[s, 2 * j + k]
-                                if wp.abs(acc + lam[row]) > lam_motor_max:
-                                    kind[k] = KIND_FORCE
-                                    mask[row] = 0.0
-                                    fix[row] = wp.sign(acc + lam[row]) * lam_motor_max - acc
-                                    changed = 1
-                            elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
-                                # full torque would carry the joint past its servo target
-                                kind[k] = KIND_MOTOR
-                                mask[row] = 1.0
-                                fix[row] = 0.0
-                                changed = 1
-                            elif kind[k] != KIND_LIMIT:
-                                pred = ang[k] + dc[k]
-                                if wp.abs(pred) > limit:
-                                    kind[k] = KIND_LIMIT
-                                    mask[row] = 1.0
-                                    fix[row] = 0.0
-                                    c[row] = ang[k] - wp.sign(pred) * limit
-                                    changed = 1
-                        if changed != 0:
-                            j_kind[s, j] = kind
-                            j_mask[s, j] = mask
-                            j_fix[s, j] = fix
-                            j_c[s, j] = c
-                        j_chg[s, j] = changed
                     # a contact that the joints would pull away from lets go; one whose
                     # tangential reaction exceeds the static cone slides (dynamic friction:
                     # velocity pass)
@@ -1109,6 +1065,63 @@ def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
                                     b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
                                 )
                         b_rel[s, i] = released
+                    # the first solve holds every contact as sticking, which asks the servos for
+                    # more than the chain needs once the sliding ones let go: when the first check
+                    # releases a contact, the servo and limit rows wait for the next solve
+                    # (clamping them from that solve, most were freed again: 5.9 sweeps a
+                    # substep, 3.8 now; physics README, "Fewer sweeps")
+                    check_rows = int(1)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                    if sweep == 0:
+                        if wp.static(coop):
+                            snake_sync(wp.static(lanes))
+                        for i in range(n_seg):
+                            if b_rel[s, i] != 0:
+                                check_rows = 0
+                    # active set: motor torque limits, then angle limits of unpowered axes
+                    for j in range(lane, n_joints, wp.static(lanes)):
+                        changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                        if check_rows != 0:
+                            lam = j_lam[s, j]
+                            kind = j_kind[s, j]
+                            mask = j_mask[s, j]
+                            fix = j_fix[s, j]
+                            c = j_c[s, j]
+                            ang = j_ang[s, j]
+                            # the servo rows of J W J^T lambda: how far the solve moves each angle
+                            dc = servo_rows(j_d[s, j], lam, 0)
+                            if j > 0:
+                                dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
+                            if j < n_joints - 1:
+                                dc = dc + servo_rows(j_b[s, j + 1], j_lam[s, j + 1], 0)
+                            for k in range(2):
+                                row = 4 + k
+                                if kind[k] == KIND_MOTOR:
+                                    acc = lam_acc[s, 2 * j + k]
+                                    if wp.abs(acc + lam[row]) > lam_motor_max:
+                                        kind[k] = KIND_FORCE
+                                        mask[row] = 0.0
+                                        fix[row] = wp.sign(acc + lam[row]) * lam_motor_max - acc
+                                        changed = 1
+                                elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
+                                    # full torque would carry the joint past its servo target
+                                    kind[k] = KIND_MOTOR
+                                    mask[row] = 1.0
+                                    fix[row] = 0.0
+                                    changed = 1
+                                elif kind[k] != KIND_LIMIT:
+                                    pred = ang[k] + dc[k]
+                                    if wp.abs(pred) > limit:
+                                        kind[k] = KIND_LIMIT
+                                        mask[row] = 1.0
+                                        fix[row] = 0.0
+                                        c[row] = ang[k] - wp.sign(pred) * limit
+                                        changed = 1
+                            if changed != 0:
+                                j_kind[s, j] = kind
+                                j_mask[s, j] = mask
+                                j_fix[s, j] = fix
+                                j_c[s, j] = c
+                        j_chg[s, j] = changed
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
                     if wp.static(profile):
