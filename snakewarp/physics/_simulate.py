@@ -120,7 +120,9 @@ def cuda_block_dim(pop: int, sm_count: int) -> int:
 HOST_SNAKES_PER_CORE = 4
 #: ... and a saturated GPU simulates as many snakes at once as this many host cores per SM
 #: (same H200: about 1,500 snakes per second from 4,000 on, against 7.5 per second on a core;
-#: 132 SMs)
+#: 132 SMs). Checked on an H100 with 16 host cores after the solver needed fewer sweeps
+#: (docs/results/h100-2026-12-13): 0.44 s for 200 snakes, 103 ms per snake-trial a core (4
+#: again), 4,000 snakes in 2.27 s (1.38); with 1.38 the hybrid took the same 1.34 s for 2,000.
 GPU_CORES_PER_SM = 1.5
 
 

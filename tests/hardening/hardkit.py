@@ -721,10 +721,11 @@ def evolve_cmds(out: Path, config: Path, grammar: Path = GRAMMAR) -> tuple[list[
     return first, snakewarp_cmd("resume", str(out), "--plain", "--no-replay")
 
 
-def experiment_cmd(out: Path, config: Path, runs: int = 1, grammar: Path = GRAMMAR) -> list[str]:
+def experiment_cmd(out: Path, config: Path, runs: int = 1, grammar: Path = GRAMMAR,
+                   processes: int = 1) -> list[str]:
     return snakewarp_cmd("experiment", "fig5-any", "--grammar", str(grammar), "--config",
                          str(config), "--out", str(out), "--runs", str(runs), "--plain",
-                         "--resume", "--no-report")
+                         "--resume", "--no-report", "--processes", str(processes))
 
 
 def not_a_run_yet(out: Path) -> bool:
@@ -744,12 +745,12 @@ class KillChain:
 
 
 def kill_chain(kind: str, n_kills: int, generations: int, work: Path, rng: np.random.Generator,
-               code: Path) -> KillChain:
-    """Run ``kind`` ("evolve", or "experiment": fig5-any with one run per variant) on a tiny
-    config of ``generations`` that never reaches its target, once uninterrupted in
-    ``work/<kind>-ref``, then in ``work/<kind>-killed`` SIGKILLed ``n_kills`` times at moments
-    drawn from ``rng`` and resumed each time. Every launch runs the snapshot ``code``
-    (:func:`snapshot_sources`)."""
+               code: Path, processes: int = 1) -> KillChain:
+    """Run ``kind`` ("evolve", or "experiment": fig5-any with one run per variant, its GP work
+    in ``processes`` host processes) on a tiny config of ``generations`` that never reaches its
+    target, once uninterrupted in ``work/<kind>-ref``, then in ``work/<kind>-killed`` SIGKILLed
+    ``n_kills`` times at moments drawn from ``rng`` and resumed each time. Every launch runs the
+    snapshot ``code`` (:func:`snapshot_sources`)."""
     work.mkdir(parents=True, exist_ok=True)
     bnf = code / "grammars" / "snake.bnf"
     config = write_config(work, tiny_config(max_generations=generations, target_fitness=1e9),
@@ -761,7 +762,7 @@ def kill_chain(kind: str, n_kills: int, generations: int, work: Path, rng: np.ra
         fresh = not_a_run_yet
     else:
         ref_cmd = experiment_cmd(ref, config, grammar=bnf)
-        first = again = experiment_cmd(out, config, grammar=bnf)
+        first = again = experiment_cmd(out, config, grammar=bnf, processes=processes)
         fresh = lambda out: False
     startup_s, total_s = timed_reference(ref_cmd, ref, code)
     log = kill_and_resume(first, again, out, n_kills, rng,

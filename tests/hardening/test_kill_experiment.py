@@ -7,6 +7,7 @@ import os
 import time
 
 import numpy as np
+import pytest
 from hardkit import (
     check_finished_run,
     check_run_files,
@@ -22,12 +23,15 @@ KILLS = 6
 GENERATIONS = 30
 
 
-def test_random_kills_of_an_experiment(tmp_path):
+@pytest.mark.parametrize("processes", [1, 2])
+def test_random_kills_of_an_experiment(tmp_path, processes):
+    """With 2 host processes, the kill hits this process while they may be writing checkpoints
+    (after sending the next generation's tables); the reference ran in one process."""
     seed = int(os.environ.get("HARDENING_KILL_SEED", time.time_ns() % 2**32))
     grammar = snake_grammar()
     code = snapshot_sources(tmp_path / "code")  # the same code for every launch
     chain = kill_chain("experiment", KILLS, GENERATIONS, tmp_path, np.random.default_rng(seed),
-                       code)
+                       code, processes)
     log, ref, out = chain.log, chain.ref, chain.out
     where = f"(HARDENING_KILL_SEED={seed}, kill delays {np.round(log.delays_s, 2)})"
     assert log.kills == KILLS, f"the experiment finished after {log.kills} kills {where}"
