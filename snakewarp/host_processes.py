@@ -5,12 +5,9 @@ work between launches (each run's variation, LMS update, angle tables and checkp
 run after another in one Python process (Fig. 5 on an H200: about 2.6 s of every 3.6 s a
 generation). Here each host process owns some runs and does that work for them at the same time
 as the others; this process gathers their angle tables, simulates all runs sharing a setting in
-one launch (``runner._evaluate``), and hands the fitness back. A host process answers with the
-next generation's tables before it writes the checkpoints, which are thus written while this
-process simulates (Fig. 5 on an H100: the 4.5 s that the records took in all were waited for
-before). Results are identical to ``run_until_done`` in one process (tests check), and
-checkpoints are written as there: a run killed at any moment resumes from its last one (one
-generation back at most, if killed between tables and checkpoint).
+one launch (``runner._evaluate``), and hands the fitness back. Results are identical to
+``run_until_done`` in one process (tests check), and checkpoints are written as there: a run
+killed at any moment resumes from its last one.
 """
 
 from __future__ import annotations
@@ -49,38 +46,32 @@ class RunRef:
 
 
 def _serve(conn: Connection, specs: Sequence[RunSpec]) -> None:
-    """A host process: open ``specs``' runs, then answer "ask" with "asked" (angle tables of
-    every unfinished run's new individuals) and "tell" (their fitness) with "asked" for the next
-    generation (select and vary first) and then "told" (the generation's records, after the
-    checkpoints: written while the parent simulates the tables just sent), until "close"."""
+    """A host process: open ``specs``' runs, then answer "ask" (angle tables of every unfinished
+    run's new individuals), "tell" (their fitness: select, vary, checkpoint) until "close"."""
     runs = []
     try:
         runs = [s.open() for s in specs]
         evaluators: dict[tuple, SnakeEvaluator] = {}
         asked: dict[int, int] = {}
-
-        def tables() -> list[tuple[int, np.ndarray]]:
-            out = []
-            for i, run in enumerate(runs):
-                if run.finished or run.state.terminated:
-                    continue
-                ev = evaluator_for(evaluators, run.cfg)
-                phenotypes = [lpcsg.phenotype(t) for t in run.engine.ask(run.state)]
-                asked[i] = len(phenotypes)
-                out.append((i, ev.trials(phenotypes, [run.state.generation] * len(phenotypes))))
-            return out
-
         conn.send(("ready", [r.finished for r in runs]))
         while (msg := conn.recv())[0] != "close":
             if msg[0] == "ask":
-                conn.send(("asked", tables()))
-                continue
-            told = []  # ("tell", {run index: fitness}, seconds)
-            for i, fit in msg[1].items():
-                runs[i].state, stats = runs[i].engine.tell(runs[i].state, fit)
-                told.append((i, stats, asked.pop(i)))
-            conn.send(("asked", tables()))
-            conn.send(("told", [(i, _record(runs[i], stats, n, msg[2])) for i, stats, n in told]))
+                out = []
+                for i, run in enumerate(runs):
+                    if run.finished:
+                        continue
+                    ev = evaluator_for(evaluators, run.cfg)
+                    phenotypes = [lpcsg.phenotype(t) for t in run.engine.ask(run.state)]
+                    asked[i] = len(phenotypes)
+                    out.append((i, ev.trials(phenotypes, [run.state.generation] * len(phenotypes))))
+                conn.send(("asked", out))
+            else:  # ("tell", {run index: fitness}, seconds)
+                recs = []
+                for i, fit in msg[1].items():
+                    run = runs[i]
+                    run.state, stats = run.engine.tell(run.state, fit)
+                    recs.append((i, _record(run, stats, asked.pop(i), msg[2]), run.finished))
+                conn.send(("told", recs))
     except BaseException as e:  # noqa: BLE001 (sent to the parent, which re-raises it)
         try:
             conn.send(("error", e, traceback.format_exc()))
@@ -128,9 +119,7 @@ def _start(specs: list[RunSpec]) -> tuple[subprocess.Popen, Connection]:
 def run_in_processes(specs: Sequence[RunSpec], processes: int,
                      on_generation: GenerationCallback | None = None) -> None:
     """Advance ``specs``' runs to their ends with their host work spread over ``processes``
-    processes (runs dealt round-robin) and their simulation done here. A generation's records
-    reach ``on_generation`` while the next one is simulated (its host processes write its
-    checkpoints meanwhile)."""
+    processes (runs dealt round-robin) and their simulation done here."""
     chunks = [list(specs[k::processes]) for k in range(min(processes, len(specs)))]
     conns, procs = [], []
     try:
@@ -139,16 +128,18 @@ def run_in_processes(specs: Sequence[RunSpec], processes: int,
             procs.append(proc)
             conns.append(conn)
         refs = [[RunRef(Path(s.path), s.cfg, s.worker) for s in chunk] for chunk in chunks]
-        waiting = [k for k, conn in enumerate(conns) if not all(_receive(conn, "ready"))]
-        for k in waiting:
-            conns[k].send(("ask",))
-        recording: list[int] = []  # host processes whose last generation's records are due
+        finished = [_receive(c, "ready") for c in conns]
         evaluators: dict[tuple, SnakeEvaluator] = {}
-        while waiting:
+        while True:
             t0 = time.perf_counter()
+            active = [k for k, fin in enumerate(finished) if not all(fin)]
+            if not active:
+                return
+            for k in active:
+                conns[k].send(("ask",))
             # the runs that share a setting and a worker (device) are simulated together
             groups: dict[tuple, list] = {}
-            for k in waiting:
+            for k in active:
                 for i, trials in _receive(conns[k], "asked"):
                     ref = refs[k][i]
                     groups.setdefault((evaluator_key(ref.cfg), ref.worker), []).append(
@@ -160,21 +151,21 @@ def run_in_processes(specs: Sequence[RunSpec], processes: int,
                 jobs.append((ref.worker, partial(ev.fitness_of_trials,
                                                  np.concatenate([m[2] for m in members]))))
                 replicas.append(ev.replicas)
-            fits: dict[int, dict[int, np.ndarray]] = {}
+            fits: dict[int, dict[int, np.ndarray]] = {k: {} for k in active}
             for members, per_trial, fit in zip(groups.values(), replicas, _evaluate(jobs)):
                 at = 0
                 for k, i, trials in members:
                     n = len(trials) // per_trial
-                    fits.setdefault(k, {})[i] = fit[at:at + n]
+                    fits[k][i] = fit[at:at + n]
                     at += n
             seconds = time.perf_counter() - t0
-            for k in recording:
-                for i, rec in _receive(conns[k], "told"):
+            for k in active:
+                conns[k].send(("tell", fits[k], seconds))
+            for k in active:
+                for i, rec, done in _receive(conns[k], "told"):
+                    finished[k][i] = done
                     if on_generation is not None:
                         on_generation(refs[k][i], rec)
-            waiting = recording = list(fits)
-            for k in waiting:
-                conns[k].send(("tell", fits[k], seconds))
     finally:
         for c in conns:
             try:
