@@ -38,13 +38,14 @@ def candidates(pop: int, sm_count: int) -> list[int]:
     return sorted(powers | {sim.cuda_block_dim(pop, sm_count), per_sm})
 
 
-def precompile(shapes: list[tuple[int, int]], device: str, profile: bool = False) -> None:
+def precompile(shapes: list[tuple[int, int]], device: str, profile: bool = False,
+               fast_math: bool = False) -> None:
     """Build every (lanes, block size) variant of the physics kernel (its profiling variant with
-    ``profile``) at once, one process each."""
+    ``profile``, its ``fast_math`` build with ``fast_math``) at once, one process each."""
     code = (
         "import sys, warp as wp; wp.config.quiet = True; "
         "from snakewarp.physics._kernels import simulate_kernel; "
-        f"wp.load_module(simulate_kernel(int(sys.argv[1]), {profile}).module, "
+        f"wp.load_module(simulate_kernel(int(sys.argv[1]), {profile}, {fast_math}).module, "
         f"device='{device}', block_dim=int(sys.argv[2]))"
     )
     procs = [subprocess.Popen([sys.executable, "-c", code, str(lanes), str(b)])
@@ -53,20 +54,20 @@ def precompile(shapes: list[tuple[int, int]], device: str, profile: bool = False
         p.wait()
 
 
-def warm_up(device: str, max_pop: int) -> float:
+def warm_up(device: str, max_pop: int, fast_math: bool = False) -> float:
     """Compile, in parallel, every launch shape ``simulate`` may pick for up to ``max_pop``
-    snakes on each CUDA part of ``device`` ("cpu", "cuda:N" or "cuda:N+cpu"), and load each
-    part's kernel into this process; seconds taken. Benches call it so that no compile lands
-    inside a timing."""
+    snakes on each CUDA part of ``device`` ("cpu", "cuda:N" or "cuda:N+cpu"; the
+    ``SnakeConfig.fast_math`` build with ``fast_math``), and load each part's kernel into this
+    process; seconds taken. Benches call it so that no compile lands inside a timing."""
     import warp as wp
 
     t0 = time.perf_counter()
-    snake = SnakeConfig(n_steps=1)
+    snake = SnakeConfig(n_steps=1, fast_math=fast_math)
     for part in device.split("+"):
         dev = wp.get_device(part)
         if not dev.is_cpu:
             shapes = {sim.cuda_launch(n, dev.sm_count) for n in range(1, max_pop + 1)}
-            precompile(sorted(shapes), part)
+            precompile(sorted(shapes), part, fast_math=fast_math)
         sim.simulate(np.zeros((1, 1, snake.n_joints, 2), np.float32), snake, device=part)
     return time.perf_counter() - t0
 

@@ -39,13 +39,15 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--name", default="fig5-any")
     ap.add_argument("--out", default=None, help="keep the experiment here (default: temp)")
+    ap.add_argument("--fast-math", action="store_true",
+                    help="approximate GPU arithmetic (SnakeConfig.fast_math)")
     ap.add_argument("--processes", type=int, default=None,
                     help="host processes for the runs' GP work (default: run_local's)")
     args = ap.parse_args(argv)
     devices = args.devices.split(",") if args.devices else [args.device]
     cfg = merge(EvolveConfig(), {"device": devices[0], "gp.population_size": args.population,
                                  "gp.max_generations": args.generations,
-                                 "snake.n_steps": args.steps})
+                                 "snake.n_steps": args.steps, "snake.fast_math": args.fast_math})
     grammar_text = (ROOT / "grammars" / "snake.bnf").read_text()
     grammar = lpcsg.Grammar.from_text(grammar_text)
 
@@ -60,7 +62,7 @@ def main(argv=None) -> int:
             pops.append([lpcsg.phenotype(t) for t in engine.ask(engine.init(s.cfg.seed))])
         ev0 = evs[devices[0]]
         for d in devices:  # compile and load kernels outside the timing
-            warm_up(d, len(specs) * args.population)
+            warm_up(d, len(specs) * args.population, args.fast_math)
         t0 = time.perf_counter()
         for p in pops:
             ev0(p)
@@ -85,7 +87,8 @@ def main(argv=None) -> int:
     target, M, G = cfg.gp.target_fitness, args.population, args.generations + 1
     print(f"\n{args.name}: {args.runs} runs x {list(curves)} on {','.join(devices)}, "
           f"population {M}, up to {args.generations} generations, {args.steps}-step trials")
-    print(f"total wall time {total:.1f} s ({processes} host processes for the runs' GP work)")
+    print(f"total wall time {total:.1f} s ({processes} host processes for the runs' GP work"
+          f"{', fast_math' if args.fast_math else ''})")
     print(f"generation 0 of all {len(specs)} runs: {t_separate:.2f} s as {len(specs)} launches, "
           f"{t_batched:.2f} s as one launch  (x{t_separate / t_batched:.1f})")
     print(f"\n{'variant':10s} {'success':>8s} {'mean gens':>10s} {'I_min z=0.9':>12s} "

@@ -74,13 +74,15 @@ def main() -> None:
     ap.add_argument("--pops", nargs="+", type=int, default=[200, 2000, 20000])
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--substeps", type=int, default=None)
+    ap.add_argument("--fast-math", action="store_true",
+                    help="approximate GPU arithmetic (SnakeConfig.fast_math)")
     ap.add_argument("--mujoco-max-pop", type=int, default=2000,
                     help="skip the MuJoCo columns above this population (0: never run them)")
     args = ap.parse_args()
     import warp as wp
 
     devices = args.devices or ["cpu"] + [d.alias for d in wp.get_cuda_devices()][:1]
-    base = SnakeConfig(n_steps=args.steps)
+    base = SnakeConfig(n_steps=args.steps, fast_math=args.fast_math)
     snake = base if args.substeps is None else base.model_copy(update={"substeps": args.substeps})
     rng = np.random.default_rng(0)
     cores = os.cpu_count() or 1

@@ -70,6 +70,14 @@ class SnakeConfig(BaseModel):
         "one of the nine reference gaits 20 % off, 4 one 86 % "
         "(test_servos_keep_to_their_torque_limit_and_the_solve_settles)",
     )
+    fast_math: bool = Field(
+        False,
+        description="on a GPU, compile the physics with approximate division, square root and "
+        "transcendentals (Warp's fast_math): 1.17-1.21x faster on an H100 with end points "
+        "7-9 mm from the precise build after 1.5 s, but further from the CPU (fitness rank "
+        "correlation with the CPU 0.809 against 0.857 on 2,000 random genotypes; "
+        "bench/cuda_options.py). The CPU always computes precisely",
+    )
 
     @model_validator(mode="after")
     def _dynamic_not_above_static(self) -> SnakeConfig:

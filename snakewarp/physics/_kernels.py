@@ -623,7 +623,7 @@ def tick(prof: wp.array2d(dtype=wp.int64), s: int, lane: int, phase: int, since:
 
 
 @functools.cache
-def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
+def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -640,11 +640,15 @@ def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
     ``profile``: a variant for bench/phases.py that adds lane 0's clock cycles in each of
     ``PHASES`` (barrier waits included) to ``prof[snake, phase]``, and counts the joint solve's
     sweeps and the rows they refactor in ``prof[snake, N_PHASES]`` and ``[N_PHASES + 1]``.
+    ``fast_math``: a module of its own compiled with Warp's ``fast_math`` option (NVRTC's
+    approximate division, square root and transcendentals, denormals flushed; CPU builds are
+    precise either way), for ``SnakeConfig.fast_math``.
     """
     coop = lanes > 1
+    suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "")
 
-    @wp.kernel(name=f"simulate_snakes_{lanes}{'_profile' if profile else ''}",
-               module="unique" if coop or profile else None, enable_backward=False)
+    @wp.kernel(name=f"simulate_snakes_{lanes}{suffix}",
+               module="unique" if coop or profile or fast_math else None, enable_backward=False)
     def simulate_snakes(
         angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
         dead: wp.array(dtype=int),  # [joints] 1 = actuators dead (limp)
@@ -1307,6 +1311,8 @@ def simulate_kernel(lanes: int, profile: bool = False) -> wp.Kernel:
             torque[s, 0] = torque_worst
             torque[s, 1] = servo_over / wp.max(n_servo, 1.0)
 
+    if fast_math:
+        wp.set_module_options({"fast_math": True}, module=simulate_snakes.module)
     return simulate_snakes
 
 

@@ -346,7 +346,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         lanes, block_dim = cuda_launch(pop, dev.sm_count, lanes)
     else:
         lanes = lanes or 1
-    kernel = simulate_kernel(lanes, profile)
+    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu)
     _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
     cap = n * CONTACTS_PER_SEGMENT
