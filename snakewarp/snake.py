@@ -16,7 +16,7 @@ Defaults describe a robot of plausible size and strength (the paper gives no num
   speed agrees at 20, 40 and 80) (bench/substeps.py, table in snakewarp/physics/README.md), at
   ~70 ms of CPU per 9 s trial; rolling moves 4 %, and 40 substeps (2x the cost) do not
   converge it (16 % from 40 to 80);
-* at most 12 active-set sweeps of the joint solve per substep (``solver_sweeps``; 3.8 are used
+* at most 12 active-set sweeps of the joint solve per substep (``solver_sweeps``; 3.5 are used
   on average);
 * servos without a speed limit: constant desired poses settle without one (all but 2 of the
   260 test poses at rest by the end of the trial; snakewarp/physics/README.md, "Energy");
@@ -64,10 +64,10 @@ class SnakeConfig(BaseModel):
     solver_sweeps: int = Field(
         12, ge=1, le=64,
         description="most active-set sweeps of the joint solve per substep. The motor rows flip "
-        "between saturated and tracking for a few sweeps (3.8 a substep on average); 12 settle "
+        "between saturated and tracking for a few sweeps (3.5 a substep on average); 12 settle "
         "practically every substep (reference gaits within 0.1 % of the fitness of 48 sweeps "
-        "over 2 s, servos over their torque limit in 0.00-0.02 % of servo-substeps), 6 leave "
-        "one of the nine reference gaits 20 % off, 4 one 86 % "
+        "over 2 s, servos over their torque limit in 0.00-0.01 % of servo-substeps), 6 leave "
+        "one of the nine reference gaits 6.5 % off, 4 one 38 %, 3 one 2.5x "
         "(test_servos_keep_to_their_torque_limit_and_the_solve_settles)",
     )
     fast_math: bool = Field(

@@ -1070,15 +1070,29 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                                     b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
                                 )
                         b_rel[s, i] = released
+                    # clamping every servo over its limit at once overshoots (with its neighbours
+                    # clamped too, most would then carry their joints past their targets): only
+                    # those at least halfway from the limit to the worst excess are clamped
+                    # (3.8 -> 3.5 sweeps a substep; physics README, "Fewer sweeps"). Read before
+                    # the barrier: the checks below change the kinds.
+                    worst = float(1.0)  # noqa: UP018 (a typed, mutable Warp local)
+                    for j in range(n_joints):
+                        lam_j = j_lam[s, j]
+                        kind_j = j_kind[s, j]
+                        for k in range(2):
+                            if kind_j[k] == KIND_MOTOR:
+                                worst = wp.max(worst, wp.abs(lam_acc[s, 2 * j + k] + lam_j[4 + k])
+                                               / lam_motor_max)
+                    clamp_at = lam_motor_max * 0.5 * (1.0 + worst)
                     # the first solve holds every contact as sticking, which asks the servos for
                     # more than the chain needs once the sliding ones let go: when the first check
                     # releases a contact, the servo and limit rows wait for the next solve
                     # (clamping them from that solve, most were freed again: 5.9 sweeps a
                     # substep, 3.8 now; physics README, "Fewer sweeps")
                     check_rows = int(1)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                    if wp.static(coop):
+                        snake_sync(wp.static(lanes))
                     if sweep == 0:
-                        if wp.static(coop):
-                            snake_sync(wp.static(lanes))
                         for i in range(n_seg):
                             if b_rel[s, i] != 0:
                                 check_rows = 0
@@ -1102,7 +1116,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                                 row = 4 + k
                                 if kind[k] == KIND_MOTOR:
                                     acc = lam_acc[s, 2 * j + k]
-                                    if wp.abs(acc + lam[row]) > lam_motor_max:
+                                    over = wp.abs(acc + lam[row])
+                                    if over > lam_motor_max and over >= clamp_at:
                                         kind[k] = KIND_FORCE
                                         mask[row] = 0.0
                                         fix[row] = wp.sign(acc + lam[row]) * lam_motor_max - acc

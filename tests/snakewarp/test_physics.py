@@ -148,8 +148,8 @@ def test_servos_keep_to_their_torque_limit_and_the_solve_settles():
     """A servo's impulse is capped at max_torque * h by the joint solve's active set, whose motor
     rows flip between saturated and tracking for a few sweeps. At the default 12 sweeps it
     settles in practically every substep: the servos keep to their limit and the reference gaits
-    move as with 48 sweeps (within 0.1 %). A cap of 4 leaves it unsettled in 0.3-1.7 % of
-    servo-substeps, which moved lateral undulation's fitness by 86 % in these 2 s. Holding
+    move as with 48 sweeps (within 0.1 %). A cap of 3 leaves it unsettled in 1-4 % of
+    servo-substeps, which moved lateral undulation's fitness by 2.5x in these 2 s. Holding
     still needs far less than full torque; limp joints have no servo."""
     snake = SnakeConfig(n_steps=40)
     ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
@@ -166,7 +166,7 @@ def test_servos_keep_to_their_torque_limit_and_the_solve_settles():
         return np.abs(fitness(rollout.com, snake) - tight) / np.maximum(tight, 1.0)
 
     assert change(r).max() < 0.05, change(r)
-    capped = simulate(ref, snake.model_copy(update={"solver_sweeps": 4}))
+    capped = simulate(ref, snake.model_copy(update={"solver_sweeps": 3}))
     assert capped.over_torque_share.mean() > 4 * r.over_torque_share.mean()
     assert change(capped).max() > 0.3  # so the comparison above can fail
 
@@ -493,13 +493,13 @@ def _constant_limit_poses(snake: SnakeConfig, rng: np.random.Generator, n: int) 
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
     """Constant limit poses with every vertical axis at -limit stand as an upright arc. With
     freely rolling spheres a few of them roll on like a wheel over the flat floor; which ones
-    depends on the last bits of the arithmetic (seed 23, table 121 since the servo rows wait
-    for the contacts' first releases; seed 24, table 141 with the two-ended joint solve; seed 6,
-    table 13 before it). With a rolling resistance of 0.1 mm this one stops, as in MuJoCo (soft
-    contacts), gaining no more energy than the servos' own work. (Of the 9 arcs of seeds 6-25
-    that roll faster than 5 cm/s, 3 stop so, as 3 of 8 did before; the others keep moving with
-    the servos' work, physics README, "Rolling resistance".)"""
-    tab = _constant_limit_poses(SnakeConfig(), np.random.default_rng(23), 200)[121:122]
+    depends on the last bits of the arithmetic (seed 24, table 141 now and with the two-ended
+    joint solve; seed 23, table 121 while only the contacts went first; seed 6, table 13 before
+    the two-ended solve). With a rolling resistance of 0.1 mm this one stops, as in MuJoCo (soft
+    contacts), gaining no more energy than the servos' own work. (Of the 14 arcs of seeds 6-25
+    that roll faster than 5 cm/s, 3 stop so, as 3 of 8 and of 9 did before; the others keep
+    moving with the servos' work, physics README, "Rolling resistance".)"""
+    tab = _constant_limit_poses(SnakeConfig(), np.random.default_rng(24), 200)[141:142]
     free, resisted = SnakeConfig(), SnakeConfig(rolling_resistance_m=1e-4)
     r_free, r_res = simulate(tab, free), simulate(tab, resisted)
     assert _last_second_speed(r_free, free)[0] > 0.05
@@ -595,13 +595,15 @@ def test_profiled_kernel_gives_the_same_results_and_counts_every_phase():
     assert (rows <= snake.n_joints * sweeps).all()
 
 
-def test_the_joint_solve_settles_the_contacts_before_the_servos():
-    """The first check of a substep lets sliding contacts go before it saturates any servo:
-    checking the servos from that first solve (every contact held as sticking) clamped rows the
-    released chain did not need, and the reference gaits took 5.7 sweeps a substep (4.1-7.3 a
-    gait) where they take 3.6 (3.0-5.0) now. Counted by the profiled kernel."""
+def test_the_joint_solve_settles_in_few_sweeps():
+    """The first check of a substep lets sliding contacts go before it saturates any servo, and
+    a check clamps only the servos at least halfway from their limit to the worst excess.
+    Checking the servos from the first solve (every contact held as sticking) and clamping every
+    one over its limit at once overshot: the reference gaits took 5.7 sweeps a substep (4.1-7.3
+    a gait), 3.6 (3.0-5.0) with the contacts first alone, and take 3.4 (2.9-4.5) now. Counted by
+    the profiled kernel."""
     snake = SnakeConfig(n_steps=40)
     ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
     sweeps = simulate(ref, snake, profile=True).solver_sweeps[:, 0]
     per_substep = sweeps / (snake.n_steps * snake.substeps)
-    assert per_substep.mean() < 4.0 and per_substep.max() < 5.5, per_substep
+    assert per_substep.mean() < 3.5 and per_substep.max() < 4.8, per_substep
