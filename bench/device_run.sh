@@ -9,6 +9,8 @@
 #   bash bench/device_run.sh scale   # the largest population, CPU/CUDA agreement, evolution
 #                                    # and Fig. 5 on the GPU alone, compile options
 #   bash bench/device_run.sh lanes   # threads per snake: speed and bit-identity (race check)
+#   bash bench/device_run.sh targets # Fig. 5 precise and fast_math, throughput, compile options,
+#                                    # lanes (issues #3 and #5's open targets)
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -58,10 +60,20 @@ lanes() {  # threads per snake, then what the default launch gives for a generat
     --mujoco-max-pop 200
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
 }
+targets() {  # the open targets, precise then fast_math, in about 6 minutes (most important first)
+  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/f5-precise
+  step experiment_gpu_fast python3 bench/experiment.py --device cuda:0 --runs 10 --fast-math \
+    --out /tmp/f5-fast
+  step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+    --mujoco-max-pop 0
+  step cuda_options python3 bench/cuda_options.py --pops 200 2000 --steps 60
+  step lanes python3 bench/lanes.py --pops 200 1056 4000 --lanes 1 4 8 16
+}
 case "${1:-all}" in
   all) speed; scale ;;
   speed) speed ;;
   scale) scale ;;
   lanes) lanes ;;
+  targets) targets ;;
 esac
 cat "$OUT/log.txt"
