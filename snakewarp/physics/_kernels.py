@@ -680,7 +680,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
         ws: wp.array2d(dtype=wp.vec3),
         xps: wp.array2d(dtype=wp.vec3),
         qps: wp.array2d(dtype=wp.quat),
-        lam_acc: wp.array2d(dtype=float),  # [pop, 2 * joints] motor lambda this substep
         # held contacts [pop, 2 * n_seg]: slot 2i the deepest static contact (ground, boxes) of
         # body i, b_f[2i] = 1 while it holds the body, b_f[2i+1] = 1 while it also sticks
         b_n: wp.array2d(dtype=wp.vec3),  # normal, pointing at body i
@@ -864,8 +863,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                 # ---- joints: attachment, twist, motors and limits of the whole chain, solved
                 # directly
                 for j in range(lane, n_joints, wp.static(lanes)):
-                    lam_acc[s, 2 * j] = 0.0
-                    lam_acc[s, 2 * j + 1] = 0.0
                     a = j
                     b = j + 1
                     qa = qs[s, a]
@@ -1081,8 +1078,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         kind_j = j_kind[s, j]
                         for k in range(2):
                             if kind_j[k] == KIND_MOTOR:
-                                worst = wp.max(worst, wp.abs(lam_acc[s, 2 * j + k] + lam_j[4 + k])
-                                               / lam_motor_max)
+                                worst = wp.max(worst, wp.abs(lam_j[4 + k]) / lam_motor_max)
                     clamp_at = lam_motor_max * 0.5 * (1.0 + worst)
                     # the first solve holds every contact as sticking, which asks the servos for
                     # more than the chain needs once the sliding ones let go: when the first check
@@ -1115,12 +1111,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                             for k in range(2):
                                 row = 4 + k
                                 if kind[k] == KIND_MOTOR:
-                                    acc = lam_acc[s, 2 * j + k]
-                                    over = wp.abs(acc + lam[row])
+                                    over = wp.abs(lam[row])
                                     if over > lam_motor_max and over >= clamp_at:
                                         kind[k] = KIND_FORCE
                                         mask[row] = 0.0
-                                        fix[row] = wp.sign(acc + lam[row]) * lam_motor_max - acc
+                                        fix[row] = wp.sign(lam[row]) * lam_motor_max
                                         changed = 1
                                 elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
                                     # full torque would carry the joint past its servo target
@@ -1183,13 +1178,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                     qs[s, i] = rotate_by(qs[s, i], wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
                 for j in range(lane, n_joints, wp.static(lanes)):
                     lam = j_lam[s, j]
-                    lam_acc[s, 2 * j] = lam_acc[s, 2 * j] + lam[4]
-                    lam_acc[s, 2 * j + 1] = lam_acc[s, 2 * j + 1] + lam[5]
                     kind = j_kind[s, j]
                     sat = wp.vec2(0.0, 0.0)
                     for k in range(2):
                         if kind[k] == KIND_FORCE:
-                            sat[k] = wp.sign(lam_acc[s, 2 * j + k])
+                            sat[k] = wp.sign(lam[4 + k])
                         if kind[k] == KIND_MOTOR or kind[k] == KIND_FORCE:
                             # the servo's impulse against its limit (above 1 only where the
                             # active set did not settle within its sweeps)

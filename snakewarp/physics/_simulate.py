@@ -372,7 +372,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     # (columns per snake, dtype) of each scratch array, in the kernel's argument order
     layout = [
         *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
-        (2 * J, float), (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
+        (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
         *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
         *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
         (J, int), (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
