@@ -21,7 +21,8 @@ simulation with extended position based dynamics", with the joint projection don
    not creep. Torque limits, angle limits, contacts that the joints pull away from and contacts
    whose tangential reaction leaves the static cone are handled by a small active-set loop
    (motor saturation warm-started from the last substep of the same control step; a first
-   check that lets contacts go leaves the servo rows for the next one);
+   check that lets contacts go leaves the servo rows for the next one; a check clamps only the
+   servos at least halfway from their limit to the worst one);
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
    joint limits) are pushed apart, equal and opposite, and recorded;
 5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
