@@ -68,7 +68,8 @@ class SnakeConfig(BaseModel):
         "practically every substep (reference gaits within 0.1 % of the fitness of 48 sweeps "
         "over 2 s, servos over their torque limit in 0.00-0.01 % of servo-substeps), 6 leave "
         "one of the nine reference gaits 6.5 % off, 4 one 38 %, 3 one 2.5x "
-        "(test_servos_keep_to_their_torque_limit_and_the_solve_settles)",
+        "(test_servos_keep_to_their_torque_limit_and_the_solve_settles); at 3 one of the "
+        "physics tests' 64 extreme tables ran away (bench/servo_torque.py)",
     )
     fast_math: bool = Field(
         False,
