@@ -585,6 +585,20 @@ def box_contact(c: wp.vec3, r: float, lo: wp.vec3, hi: wp.vec3) -> wp.vec4:
     return wp.vec4(n[0], n[1], n[2], r + best)
 
 
+@wp.func
+def end_steps(lane: int, lanes: int, split: int, total: int) -> wp.vec2i:
+    """Steps [first, end) of a two-ended recursion of ``total`` steps that ``lane`` takes: all of
+    them with one thread per snake; else lane 0 the first ``split`` (the head side), lane 1 the
+    rest (the tail side), the other lanes none."""
+    if lanes == 1:
+        return wp.vec2i(0, total)
+    if lane == 0:
+        return wp.vec2i(0, split)
+    if lane == 1:
+        return wp.vec2i(split, total)
+    return wp.vec2i(0, 0)
+
+
 @wp.func_native("""
 #if defined(__CUDA_ARCH__)
 unsigned int base = (threadIdx.x & 31u) & ~(unsigned int)(lanes - 1);
@@ -971,16 +985,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                     # registers (ptxas, sm_90: 1,200 bytes of spill stores with a loop each, 748
                     # with one).
                     n_top = mid - top
-                    t0 = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                    t1 = n_top + bot - mid
-                    if wp.static(coop):
-                        if lane == 0:
-                            t1 = n_top
-                        elif lane == 1:
-                            t0 = n_top
-                        else:
-                            t1 = 0
-                    for t in range(t0, t1):
+                    steps_t = end_steps(lane, wp.static(lanes), n_top, n_top + bot - mid)
+                    for t in range(steps_t[0], steps_t[1]):
                         j = top + t
                         nb = j - 1  # the neighbour already factored
                         edge = j
@@ -1016,16 +1022,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         t_mark = tick(prof, s, lane, PH_MIDDLE, t_mark)
                     # back substitution from the middle outwards: step u < mid solves head-side
                     # joint mid - 1 - u, the others tail-side joints from mid + 1 on
-                    u0 = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                    u1 = n_joints - 1
-                    if wp.static(coop):
-                        if lane == 0:
-                            u1 = mid
-                        elif lane == 1:
-                            u0 = mid
-                        else:
-                            u1 = 0
-                    for u in range(u0, u1):
+                    steps_u = end_steps(lane, wp.static(lanes), mid, n_joints - 1)
+                    for u in range(steps_u[0], steps_u[1]):
                         j = mid - 1 - u
                         nb = j + 1  # the neighbour already solved, towards the middle
                         edge = j + 1
