@@ -9,8 +9,12 @@
 #   bash bench/device_run.sh scale   # the largest population, CPU/CUDA agreement, evolution
 #                                    # and Fig. 5 on the GPU alone, compile options
 #   bash bench/device_run.sh lanes   # threads per snake: speed and bit-identity (race check)
-#   bash bench/device_run.sh targets # Fig. 5 precise and fast_math, throughput, compile options,
-#                                    # lanes (issues #3 and #5's open targets)
+#   bash bench/device_run.sh fig5    # Fig. 5 precise with the default and with one host process
+#                                    # per run, and fast_math (issue #5's open target; ~4 min)
+#   bash bench/device_run.sh targets # throughput precise and fast_math (beside the tree in
+#                                    # _baseline/, if there is one), phases and the warps'
+#                                    # waiting, robustness and CPU agreement of fast_math, lanes
+#                                    # (issue #3's open targets; ~6 min)
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -60,13 +64,25 @@ lanes() {  # threads per snake, then what the default launch gives for a generat
     --mujoco-max-pop 200
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
 }
-targets() {  # the open targets, precise then fast_math, in about 6 minutes (most important first)
+fig5() {  # Fig. 5: the default host processes, one per run, then fast_math with one per run
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/f5-precise
-  step experiment_gpu_fast python3 bench/experiment.py --device cuda:0 --runs 10 --fast-math \
-    --out /tmp/f5-fast
+  step experiment_gpu_p20 python3 bench/experiment.py --device cuda:0 --runs 10 --processes 20 \
+    --no-baseline --out /tmp/f5-p20
+  step experiment_gpu_fast_p20 python3 bench/experiment.py --device cuda:0 --runs 10 \
+    --processes 20 --fast-math --no-baseline --out /tmp/f5-fast-p20
+}
+targets() {  # the open speed targets, precise then fast_math (most important first)
   step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
     --mujoco-max-pop 0
-  step cuda_options python3 bench/cuda_options.py --pops 200 2000 --steps 60
+  step throughput_fast python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+    --mujoco-max-pop 0 --fast-math
+  if [ -d _baseline ]; then
+    (cd _baseline && export PYTHONPATH=/tmp/site:$PWD:$OLDPWD && step throughput_baseline \
+      python3 bench/throughput.py --devices cuda:0 --pops 200 2000 --mujoco-max-pop 0)
+  fi
+  step phases python3 bench/phases.py --device cuda:0 --pops 200 1056 4000 --steps 60
+  step robustness_fast python3 bench/robustness.py --device cuda:0 --fast-math
+  step cpu_vs_cuda_fast python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000 --fast-math
   step lanes python3 bench/lanes.py --pops 200 1056 4000 --lanes 1 4 8 16
 }
 case "${1:-all}" in
@@ -74,6 +90,7 @@ case "${1:-all}" in
   speed) speed ;;
   scale) scale ;;
   lanes) lanes ;;
+  fig5) fig5 ;;
   targets) targets ;;
 esac
 cat "$OUT/log.txt"

@@ -5,8 +5,8 @@ with every run's population evaluated in one launch per generation, and report t
 
 Baseline measured in the same run: the first generation of all runs simulated one launch per
 run (what running the runs one after the other would cost), against the one batched launch.
-``--processes 1`` keeps every run's GP work in this process (the baseline of
-``snakewarp.host_processes``).
+``--no-baseline`` skips it. ``--processes 1`` keeps every run's GP work in this process (the
+baseline of ``snakewarp.host_processes``).
 """
 
 from __future__ import annotations
@@ -29,6 +29,23 @@ from snakewarp.experiment import host_processes, plan_experiment, run_local, spr
 from snakewarp.rundir import read_json  # noqa: E402
 
 
+def generation_zero(specs, grammar: lpcsg.Grammar, cfg: EvolveConfig,
+                    device: str) -> tuple[float, float]:
+    """Seconds to simulate generation 0 of every run one launch per run, and in one launch."""
+    ev = SnakeEvaluator.from_config(merge(cfg, {"device": device}))
+    pops = []
+    for s in specs:
+        engine = lpcsg.GPEngine(grammar, s.cfg.gp)
+        pops.append([lpcsg.phenotype(t) for t in engine.ask(engine.init(s.cfg.seed))])
+    t0 = time.perf_counter()
+    for p in pops:
+        ev(p)
+    t_separate = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ev([x for p in pops for x in p])
+    return t_separate, time.perf_counter() - t0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
@@ -43,6 +60,8 @@ def main(argv=None) -> int:
                     help="approximate GPU arithmetic (SnakeConfig.fast_math)")
     ap.add_argument("--processes", type=int, default=None,
                     help="host processes for the runs' GP work (default: run_local's)")
+    ap.add_argument("--no-baseline", action="store_true",
+                    help="skip the one-launch-per-run baseline of generation 0")
     args = ap.parse_args(argv)
     devices = args.devices.split(",") if args.devices else [args.device]
     cfg = merge(EvolveConfig(), {"device": devices[0], "gp.population_size": args.population,
@@ -54,22 +73,10 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(args.out or Path(tmp) / args.name)
         specs = spread(plan_experiment(args.name, out, grammar_text, args.runs, cfg), devices)
-        # baseline: generation 0 of every run, one launch per run vs one launch for all
-        evs = {d: SnakeEvaluator.from_config(merge(cfg, {"device": d})) for d in devices}
-        pops = []
-        for s in specs:
-            engine = lpcsg.GPEngine(grammar, s.cfg.gp)
-            pops.append([lpcsg.phenotype(t) for t in engine.ask(engine.init(s.cfg.seed))])
-        ev0 = evs[devices[0]]
         for d in devices:  # compile and load kernels outside the timing
             warm_up(d, len(specs) * args.population, args.fast_math)
-        t0 = time.perf_counter()
-        for p in pops:
-            ev0(p)
-        t_separate = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        ev0([x for p in pops for x in p])
-        t_batched = time.perf_counter() - t0
+        if not args.no_baseline:
+            t_separate, t_batched = generation_zero(specs, grammar, cfg, devices[0])
 
         processes = host_processes(specs) if args.processes is None else args.processes
         t0 = time.perf_counter()
@@ -89,8 +96,9 @@ def main(argv=None) -> int:
           f"population {M}, up to {args.generations} generations, {args.steps}-step trials")
     print(f"total wall time {total:.1f} s ({processes} host processes for the runs' GP work"
           f"{', fast_math' if args.fast_math else ''})")
-    print(f"generation 0 of all {len(specs)} runs: {t_separate:.2f} s as {len(specs)} launches, "
-          f"{t_batched:.2f} s as one launch  (x{t_separate / t_batched:.1f})")
+    if not args.no_baseline:
+        print(f"generation 0 of all {len(specs)} runs: {t_separate:.2f} s as {len(specs)} "
+              f"launches, {t_batched:.2f} s as one launch  (x{t_separate / t_batched:.1f})")
     print(f"\n{'variant':10s} {'success':>8s} {'mean gens':>10s} {'I_min z=0.9':>12s} "
           f"{'at gen':>7s} {'mean evals to success':>22s}")
     effort = {}

@@ -9,6 +9,10 @@ population, and prints each phase's share of the cycles summed over the snakes, 
 kernel's wall time beside the profiled variant's (what the clock reads cost), and how many
 active-set sweeps the joint solve makes a substep and how many of its block rows each
 refactors (the multiplier of the solve's phases). On the CPU it profiles one thread per snake.
+A second table gives what the warps pay for their slowest snake: on a GPU the snakes of a warp
+(32 / lanes of them, neighbours in the population) run the sweeps until the last of them
+settles, so it prints the mean over substeps of the most sweeps in each group of that many
+neighbours, over the mean sweeps (1 = no waiting), for several group sizes.
 """
 
 from __future__ import annotations
@@ -37,6 +41,20 @@ def timed(tables, snake, device, profile):
     return time.perf_counter() - t0, out
 
 
+#: group sizes of the waiting table: the snakes a warp holds at 32, 16, 8, 4, 2 and 1 lanes each
+GROUPS = (1, 2, 4, 8, 16, 32)
+
+
+def warp_cost(substep_sweeps: np.ndarray, group: int) -> float:
+    """The sweeps that groups of ``group`` neighbouring snakes make when each group runs until
+    its slowest snake settles, over the sweeps they need: sum over groups and substeps of the
+    group's most sweeps times ``group``, over the sum of all sweeps. ``substep_sweeps``
+    [pop, substeps]; a short last group is left out."""
+    full = substep_sweeps[: substep_sweeps.shape[0] // group * group]
+    worst = full.reshape(-1, group, full.shape[1]).max(axis=1)
+    return float(worst.sum() * group / full.sum())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
@@ -52,7 +70,7 @@ def main() -> None:
         for profile in (False, True):
             precompile(shapes, args.device, profile)
     rng = np.random.default_rng(0)
-    cols, rows = [], {}
+    cols, rows, waits = [], {}, []
     for pop in args.pops:
         tables = gait_tables(snake, pop, rng)
         plain_s, plain = timed(tables, snake, args.device, False)
@@ -66,12 +84,20 @@ def main() -> None:
                     f"{sweeps / subs:.2f} sweeps a substep, {refactored / sweeps:.1f} rows each")
         for name, c in zip(PHASES, cyc):
             rows.setdefault(name, []).append(100.0 * c / cyc.sum())
+        waits.append((pop, shape, [warp_cost(prof.substep_sweeps, g) for g in GROUPS]))
     print(f"# {dev.name}; {args.steps} control steps x {snake.substeps} substeps; share of "
           "each snake's first-lane cycles (%); columns: population (lanes x threads per block)")
     print("| phase | " + " | ".join(cols) + " |")
     print("|---|" + "---|" * len(cols))
     for name in sorted(rows, key=lambda n: -rows[n][0]):
         print(f"| {name} | " + " | ".join(f"{v:.1f}" for v in rows[name]) + " |")
+    print("\n# sweeps made when groups of neighbouring snakes wait for their slowest one, over "
+          "the sweeps needed; a warp holds 32 / lanes snakes")
+    print("| population (lanes x threads per block) | " + " | ".join(f"{g} snakes" for g in GROUPS)
+          + " |")
+    print("|---|" + "---|" * len(GROUPS))
+    for pop, shape, costs in waits:
+        print(f"| {pop} ({shape}) | " + " | ".join(f"{c:.2f}" for c in costs) + " |")
 
 
 if __name__ == "__main__":

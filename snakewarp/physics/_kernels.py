@@ -654,7 +654,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
     that is a multiple of ``lanes`` (on the CPU: ``lanes``, one snake per block).
     ``profile``: a variant for bench/phases.py that adds lane 0's clock cycles in each of
     ``PHASES`` (barrier waits included) to ``prof[snake, phase]``, and counts the joint solve's
-    sweeps and the rows they refactor in ``prof[snake, N_PHASES]`` and ``[N_PHASES + 1]``.
+    sweeps and the rows they refactor in ``prof[snake, N_PHASES]`` and ``[N_PHASES + 1]``, and
+    each substep's sweeps in ``prof[snake, N_PHASES + 2 + step * substeps + sub]``.
     ``fast_math``: a module of its own compiled with Warp's ``fast_math`` option (NVRTC's
     approximate division, square root and transcendentals, denormals flushed; CPU builds are
     precise either way), for ``SnakeConfig.fast_math``.
@@ -741,7 +742,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
         max_excess: wp.array(dtype=float),  # [pop] rad
         max_speed: wp.array(dtype=float),  # [pop] m/s
         torque: wp.array2d(dtype=float),  # [pop, 2]: worst servo impulse / (tau_max h), share over
-        prof: wp.array2d(dtype=wp.int64),  # [pop, N_PHASES + 2] cycles, sweeps, rows (profile)
+        prof: wp.array2d(dtype=wp.int64),  # [pop, N_PHASES + 2 + steps * substeps] (profile)
     ):
         s, lane = wp.tid()
         s = s + offset
@@ -959,9 +960,12 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         snake_sync(wp.static(lanes))
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_GRAM, t_mark)
-                        if lane == 0:  # the solver's effort: sweeps, and rows each refactors
+                        if lane == 0:  # the solver's effort: sweeps (in all, and in this
+                            # substep), and rows each refactors
                             prof[s, N_PHASES] = prof[s, N_PHASES] + wp.int64(1)
                             prof[s, N_PHASES + 1] = prof[s, N_PHASES + 1] + wp.int64(bot - top + 1)
+                            col = N_PHASES + 2 + step * substeps + sub
+                            prof[s, col] = prof[s, col] + wp.int64(1)
                     # each joint's own terms ...
                     for j in range(top + lane, bot + 1, wp.static(lanes)):
                         m = j_mask[s, j]

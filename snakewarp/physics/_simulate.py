@@ -50,6 +50,8 @@ class Rollout:
         phase of the kernel, or None unless profiled (``simulate(..., profile=True)``).
     solver_sweeps: int64 [pop, 2] the joint solve's active-set sweeps over the trial and the
         block rows they refactored, or None unless profiled.
+    substep_sweeps: int64 [pop, steps * substeps] the sweeps of each substep, or None unless
+        profiled (on a GPU, a warp's snakes wait for its slowest one: bench/phases.py).
     """
 
     com: np.ndarray
@@ -62,6 +64,7 @@ class Rollout:
     over_torque_share: np.ndarray | None = None
     phase_cycles: np.ndarray | None = None
     solver_sweeps: np.ndarray | None = None
+    substep_sweeps: np.ndarray | None = None
 
 
 def _check_fits(pop: int, bytes_per_snake: int, device: str) -> None:
@@ -394,7 +397,8 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     d_exc = z(pop, float)
     d_speed = z(pop, float)
     d_torque = z((pop, 2), float)
-    d_prof = wp.zeros((pop if profile else 1, len(PHASES) + 2), dtype=wp.int64, device=device)
+    d_prof = wp.zeros((pop, len(PHASES) + 2 + steps * snake.substeps) if profile else (1, 1),
+                      dtype=wp.int64, device=device)
 
     def args(offset: int) -> list:
         return [
@@ -473,5 +477,6 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         max_torque_ratio=torque[:, 0].copy(),
         over_torque_share=torque[:, 1].copy(),
         phase_cycles=None if prof is None else prof[:, :len(PHASES)],
-        solver_sweeps=None if prof is None else prof[:, len(PHASES):],
+        solver_sweeps=None if prof is None else prof[:, len(PHASES):len(PHASES) + 2],
+        substep_sweeps=None if prof is None else prof[:, len(PHASES) + 2:],
     )

@@ -593,6 +593,9 @@ def test_profiled_kernel_gives_the_same_results_and_counts_every_phase():
     sweeps, rows = prof.solver_sweeps.T  # at least one sweep a substep, at most 14 rows each
     assert (sweeps >= 5 * snake.substeps).all() and (sweeps <= rows).all()
     assert (rows <= snake.n_joints * sweeps).all()
+    per = prof.substep_sweeps  # each substep's sweeps: at least one, at most the cap
+    assert per.shape == (2, 5 * snake.substeps) and np.array_equal(per.sum(axis=1), sweeps)
+    assert per.min() >= 1 and per.max() <= snake.solver_sweeps
 
 
 def test_the_joint_solve_settles_in_few_sweeps():

@@ -1,0 +1,73 @@
+"""No NaN or runaway beyond the tests: many more extreme angle tables, on any device and build.
+
+    python bench/robustness.py [--device cuda:0] [--fast-math] [--seeds 10 11 12 13 14 15 16 17]
+                               [--tables 1024] [--steps 30] [--full 1024]
+
+The tests' extreme tables (``_extreme_tables`` of tests/snakewarp/test_physics.py: random,
+bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of ``--steps``
+control steps, ``--tables`` of them per seed, then ``--full`` of them as whole trials (seed 0), on
+the flat ground. Prints per set whether every output is finite, the fastest sphere (m/s), the
+largest energy (J), the deepest overlap (mm) and the largest share of servo-substeps over their
+torque limit, beside the bounds the tests use (10 m/s, 100 J). Exits 1 if a set breaks them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "snakewarp")]
+
+from snakewarp.physics import simulate  # noqa: E402
+from snakewarp.snake import SnakeConfig  # noqa: E402
+
+#: the tests' bounds: a 1.5 m robot with 2 N m servos
+MAX_SPEED_M_S = 10.0
+MAX_ENERGY_J = 100.0
+
+
+def main(argv=None) -> int:
+    from test_physics import _extreme_tables
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--fast-math", action="store_true",
+                    help="approximate GPU arithmetic (SnakeConfig.fast_math)")
+    ap.add_argument("--seeds", nargs="+", type=int, default=list(range(10, 18)))
+    ap.add_argument("--tables", type=int, default=1024, help="tables per seed")
+    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--full", type=int, default=1024, help="whole-trial tables (0: none)")
+    args = ap.parse_args(argv)
+    short = SnakeConfig(n_steps=args.steps, fast_math=args.fast_math)
+    sets = [(f"seed {seed}, {args.steps} steps", short, seed, args.tables) for seed in args.seeds]
+    if args.full:
+        sets.append(("seed 0, full trials", SnakeConfig(fast_math=args.fast_math), 0, args.full))
+    print(f"# {args.device}{', fast_math' if args.fast_math else ''}: extreme tables "
+          f"(bounds {MAX_SPEED_M_S:g} m/s, {MAX_ENERGY_J:g} J)")
+    print("| set | tables | finite | fastest m/s | most J | deepest overlap mm "
+          "| servo-substeps over the limit, worst snake | s |")
+    print("|---|---|---|---|---|---|---|---|")
+    bad = 0
+    for name, snake, seed, n in sets:
+        tables = _extreme_tables(snake, np.random.default_rng(seed), n)
+        t0 = time.perf_counter()
+        r = simulate(tables, snake, device=args.device)
+        secs = time.perf_counter() - t0
+        finite = all(np.isfinite(np.asarray(v)).all() for v in (
+            r.com, r.energy_j, r.max_speed_m_s, r.max_penetration_m, r.max_torque_ratio))
+        speed, energy = float(r.max_speed_m_s.max()), float(r.energy_j.max())
+        bad += not (finite and speed < MAX_SPEED_M_S and energy < MAX_ENERGY_J)
+        print(f"| {name} | {n} | {'yes' if finite else 'NO'} | {speed:.1f} | {energy:.1f} "
+              f"| {1e3 * float(r.max_penetration_m.max()):.1f} "
+              f"| {100 * float(r.over_torque_share.max()):.3f} % | {secs:.1f} |")
+    print("all within the bounds" if not bad else f"{bad} set(s) beyond the bounds")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
