@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.throughput import gait_tables, time_snakewarp
+from bench.throughput import FAST_MATH, gait_tables, time_snakewarp
 from snakewarp.physics import _simulate as sim
 from snakewarp.snake import SnakeConfig
 
@@ -39,7 +39,7 @@ def candidates(pop: int, sm_count: int) -> list[int]:
 
 
 def precompile(shapes: list[tuple[int, int]], device: str, profile: bool = False,
-               fast_math: bool = False) -> None:
+               fast_math: bool = FAST_MATH) -> None:
     """Build every (lanes, block size) variant of the physics kernel (its profiling variant with
     ``profile``, its ``fast_math`` build with ``fast_math``) at once, one process each."""
     code = (
@@ -54,7 +54,7 @@ def precompile(shapes: list[tuple[int, int]], device: str, profile: bool = False
         p.wait()
 
 
-def warm_up(device: str, max_pop: int, fast_math: bool = False) -> float:
+def warm_up(device: str, max_pop: int, fast_math: bool = FAST_MATH) -> float:
     """Compile, in parallel, every launch shape ``simulate`` may pick for up to ``max_pop``
     snakes on each CUDA part of ``device`` ("cpu", "cuda:N" or "cuda:N+cpu"; the
     ``SnakeConfig.fast_math`` build with ``fast_math``), and load each part's kernel into this

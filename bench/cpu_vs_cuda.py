@@ -1,13 +1,13 @@
 """CPU and CUDA give statistically the same fitness (floating-point order differs, so single
 chaotic gaits may not match bit for bit).
 
-    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0] [--fast-math]
+    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0] [--precise]
 
 Evaluates the same random genotypes of the snake grammar (ramped half-and-half, as an initial
 population) and the reference gaits on both devices and prints mean, median, rank correlation
 and the share of genotypes whose fitness agrees within 5 % (or 1 fitness point).
-``--fast-math`` compares the GPU's approximate build (``SnakeConfig.fast_math``; the CPU is
-precise either way).
+The GPU runs its default approximate build (``SnakeConfig.fast_math``), or the precise one with
+``--precise``; the CPU is precise either way.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 import lpcsg  # noqa: E402
+from bench.throughput import add_precise_option  # noqa: E402
 from snakewarp.controller import angle_table  # noqa: E402
 from snakewarp.evaluate import plausible  # noqa: E402
 from snakewarp.fitness import fitness  # noqa: E402
@@ -42,10 +43,9 @@ def main(argv=None) -> int:
     ap.add_argument("--population", type=int, default=200)
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--fast-math", action="store_true",
-                    help="approximate GPU arithmetic (SnakeConfig.fast_math)")
+    add_precise_option(ap)
     args = ap.parse_args(argv)
-    snake = SnakeConfig(fast_math=args.fast_math)
+    snake = SnakeConfig(fast_math=not args.precise)
     grammar = lpcsg.Grammar.from_file(ROOT / "grammars" / "snake.bnf")
     rng = np.random.default_rng(args.seed)
     trees = lpcsg.ramped_half_and_half(grammar, rng, args.population, 6, 12)

@@ -1,11 +1,12 @@
-"""CUDA compile options of the physics: seconds per trial against Warp's defaults.
+"""CUDA compile options of the physics: seconds per trial against the precise build.
 
     python bench/cuda_options.py [--device cuda:0] [--pops 200 4000] [--steps 30]
 
 ``SnakeConfig.fast_math`` compiles the kernel (every launch shape) with Warp's ``fast_math``:
 NVRTC's approximate reciprocals, square roots and transcendentals, denormals flushed (CPU builds
-stay precise). For each variant the table times one trial per population (the launch shape
-``simulate`` picks) and prints the ratio against the precise build measured in the same run,
+stay precise); it is the default since the ninth session. For each variant the table times one
+trial per population (the launch shape ``simulate`` picks) and prints the ratio against the
+precise build measured in the same run,
 and how far the centres of mass end from its (rounding differs, so chaotic gaits part).
 """
 
@@ -26,7 +27,7 @@ from bench.throughput import gait_tables  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
 
-VARIANTS = {"default": {"fast_math": False}, "fast_math": {"fast_math": True}}
+VARIANTS = {"precise": {"fast_math": False}, "fast_math (default)": {"fast_math": True}}
 
 
 def run_variant(snake: SnakeConfig, tables: dict[int, np.ndarray],
@@ -54,8 +55,8 @@ def main() -> None:
     print(f"# {dev.name} ({args.device}), {args.steps} control steps, warp {wp.__version__}")
     results = {name: run_variant(snake.model_copy(update=opts), tables, args.device)
                for name, opts in VARIANTS.items()}
-    base = results["default"]
-    print("| variant | pop | s / trial | vs default | median end-point distance to default (m) |")
+    base = results["precise"]
+    print("| variant | pop | s / trial | vs precise | median end-point distance to precise (m) |")
     print("|---|---|---|---|---|")
     for name, res in results.items():
         for pop, (sec, com) in res.items():

@@ -9,12 +9,12 @@
 #   bash bench/device_run.sh scale   # the largest population, CPU/CUDA agreement, evolution
 #                                    # and Fig. 5 on the GPU alone, compile options
 #   bash bench/device_run.sh lanes   # threads per snake: speed and bit-identity (race check)
-#   bash bench/device_run.sh fig5    # Fig. 5 precise with the default and with one host process
-#                                    # per run, and fast_math (issue #5's open target; ~4 min)
-#   bash bench/device_run.sh targets # throughput precise and fast_math (beside the tree in
+#   bash bench/device_run.sh fig5    # Fig. 5 on the default (fast_math) build, then the precise
+#                                    # one (issue #5's open target; ~3 min)
+#   bash bench/device_run.sh targets # throughput fast_math and precise (beside the tree in
 #                                    # _baseline/, if there is one), phases and the warps'
-#                                    # waiting, robustness and CPU agreement of fast_math, lanes
-#                                    # (issue #3's open targets; ~6 min)
+#                                    # waiting, robustness and CPU agreement, lanes of both
+#                                    # builds (issue #3's open targets; ~6 min)
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -64,26 +64,25 @@ lanes() {  # threads per snake, then what the default launch gives for a generat
     --mujoco-max-pop 200
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
 }
-fig5() {  # Fig. 5: the default host processes, one per run, then fast_math with one per run
-  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/f5-precise
-  step experiment_gpu_p20 python3 bench/experiment.py --device cuda:0 --runs 10 --processes 20 \
-    --no-baseline --out /tmp/f5-p20
-  step experiment_gpu_fast_p20 python3 bench/experiment.py --device cuda:0 --runs 10 \
-    --processes 20 --fast-math --no-baseline --out /tmp/f5-fast-p20
+fig5() {  # Fig. 5 on the default build, then on the precise one
+  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/f5-fast
+  step experiment_gpu_precise python3 bench/experiment.py --device cuda:0 --runs 10 --precise \
+    --no-baseline --out /tmp/f5-precise
 }
-targets() {  # the open speed targets, precise then fast_math (most important first)
+targets() {  # the open speed targets, the default build then the precise one
   step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
     --mujoco-max-pop 0
-  step throughput_fast python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
-    --mujoco-max-pop 0 --fast-math
-  if [ -d _baseline ]; then
+  step throughput_precise python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+    --mujoco-max-pop 0 --precise
+  if [ -d _baseline ]; then  # a tree of the same era: it takes the same flags
     (cd _baseline && export PYTHONPATH=/tmp/site:$PWD:$OLDPWD && step throughput_baseline \
-      python3 bench/throughput.py --devices cuda:0 --pops 200 2000 --mujoco-max-pop 0)
+      python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 --mujoco-max-pop 0)
   fi
   step phases python3 bench/phases.py --device cuda:0 --pops 200 1056 4000 --steps 60
-  step robustness_fast python3 bench/robustness.py --device cuda:0 --fast-math
-  step cpu_vs_cuda_fast python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000 --fast-math
+  step robustness python3 bench/robustness.py --device cuda:0
+  step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
   step lanes python3 bench/lanes.py --pops 200 1056 4000 --lanes 1 4 8 16
+  step lanes_precise python3 bench/lanes.py --pops 200 1056 --lanes 1 8 16 --precise
 }
 case "${1:-all}" in
   all) speed; scale ;;

@@ -22,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 
 import lpcsg  # noqa: E402
 from bench.block_dim import warm_up  # noqa: E402
+from bench.throughput import add_precise_option  # noqa: E402
 from lpcsg import stats  # noqa: E402
 from snakewarp.config import EvolveConfig, merge  # noqa: E402
 from snakewarp.evaluate import SnakeEvaluator  # noqa: E402
@@ -56,8 +57,7 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--name", default="fig5-any")
     ap.add_argument("--out", default=None, help="keep the experiment here (default: temp)")
-    ap.add_argument("--fast-math", action="store_true",
-                    help="approximate GPU arithmetic (SnakeConfig.fast_math)")
+    add_precise_option(ap)
     ap.add_argument("--processes", type=int, default=None,
                     help="host processes for the runs' GP work (default: run_local's)")
     ap.add_argument("--no-baseline", action="store_true",
@@ -66,7 +66,7 @@ def main(argv=None) -> int:
     devices = args.devices.split(",") if args.devices else [args.device]
     cfg = merge(EvolveConfig(), {"device": devices[0], "gp.population_size": args.population,
                                  "gp.max_generations": args.generations,
-                                 "snake.n_steps": args.steps, "snake.fast_math": args.fast_math})
+                                 "snake.n_steps": args.steps, "snake.fast_math": not args.precise})
     grammar_text = (ROOT / "grammars" / "snake.bnf").read_text()
     grammar = lpcsg.Grammar.from_text(grammar_text)
 
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
         out = Path(args.out or Path(tmp) / args.name)
         specs = spread(plan_experiment(args.name, out, grammar_text, args.runs, cfg), devices)
         for d in devices:  # compile and load kernels outside the timing
-            warm_up(d, len(specs) * args.population, args.fast_math)
+            warm_up(d, len(specs) * args.population, not args.precise)
         if not args.no_baseline:
             t_separate, t_batched = generation_zero(specs, grammar, cfg, devices[0])
 
@@ -83,19 +83,24 @@ def main(argv=None) -> int:
         run_local(specs, processes=processes)
         total = time.perf_counter() - t0
 
-        curves, evals, gens = {}, {}, {}
+        curves, evals, gens, simulated = {}, {}, {}, 0
         for s in specs:
             ckpt = read_json(Path(s.path) / "checkpoint.json")
             v = s.cfg.gp.variant
             curves.setdefault(v, []).append([h["best"] for h in ckpt["history"]])
             evals.setdefault(v, []).append([h["evaluations"] for h in ckpt["history"]])
             gens.setdefault(v, []).append(len(ckpt["history"]))
+            simulated += ckpt["history"][-1]["evaluations"]
 
     target, M, G = cfg.gp.target_fitness, args.population, args.generations + 1
     print(f"\n{args.name}: {args.runs} runs x {list(curves)} on {','.join(devices)}, "
           f"population {M}, up to {args.generations} generations, {args.steps}-step trials")
     print(f"total wall time {total:.1f} s ({processes} host processes for the runs' GP work"
-          f"{', fast_math' if args.fast_math else ''})")
+          f"{', precise GPU build' if args.precise else ''})")
+    # runs that evolve differently simulate different numbers of new genotypes: per trial, the
+    # wall time compares across them
+    print(f"simulated {simulated} snake-trials (new genotypes; {1e3 * total / simulated:.2f} ms "
+          "of wall time each)")
     if not args.no_baseline:
         print(f"generation 0 of all {len(specs)} runs: {t_separate:.2f} s as {len(specs)} "
               f"launches, {t_batched:.2f} s as one launch  (x{t_separate / t_batched:.1f})")

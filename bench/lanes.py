@@ -1,7 +1,7 @@
 """Threads per snake on a GPU: seconds per trial against one thread per snake, same results.
 
     python bench/lanes.py [--device cuda:0] [--pops 200 1000 4000] [--lanes 1 2 4 8 16]
-                          [--steps 180]
+                          [--steps 180] [--precise]
 
 With one thread per snake, a small population leaves most of the GPU idle and a launch takes
 as long as one thread needs for one snake. ``simulate(..., lanes=k)`` lets ``k`` neighbouring
@@ -12,7 +12,8 @@ a whole warp, with the ratio against ``lanes=1`` (at the block size ``simulate``
 measured in the same run, and checks that the centres of mass, energies and servo statistics
 are bit-identical to ``lanes=1``: on a GPU, where the lanes really run at once, a missing
 barrier shows up there. ``auto`` marks what ``simulate`` picks by default (``cuda_launch``).
-Every variant is a compile of its own; they are built in parallel processes first.
+Every variant is a compile of its own; they are built in parallel processes first. The GPU's
+default approximate build (``SnakeConfig.fast_math``), or the precise one with ``--precise``.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.block_dim import precompile
-from bench.throughput import gait_tables
+from bench.throughput import add_precise_option, gait_tables
 from snakewarp.physics import _simulate as sim
 from snakewarp.physics import simulate
 from snakewarp.snake import SnakeConfig
@@ -64,19 +65,20 @@ def main() -> None:
     ap.add_argument("--pops", nargs="+", type=int, default=[200, 1000, 4000])
     ap.add_argument("--lanes", nargs="+", type=int, default=[1, 2, 4, 8, 16])
     ap.add_argument("--steps", type=int, default=180)
+    add_precise_option(ap)
     args = ap.parse_args()
     import warp as wp
 
     dev = wp.get_device(args.device)
     if dev.is_cpu:
         sys.exit("bench/lanes.py: needs a CUDA device")
-    snake = SnakeConfig(n_steps=args.steps)
+    snake = SnakeConfig(n_steps=args.steps, fast_math=not args.precise)
     shapes = {sh for p in args.pops for sh in shapes_for(p, args.lanes, dev.sm_count)}
     t0 = time.perf_counter()
-    precompile(sorted(shapes), args.device)
+    precompile(sorted(shapes), args.device, fast_math=snake.fast_math)
     print(f"# {dev.name}, {dev.sm_count} SMs; {args.steps} control steps x {snake.substeps} "
           f"substeps; {len(shapes)} variants compiled in {time.perf_counter() - t0:.0f} s; "
-          f"warp {wp.__version__}")
+          f"warp {wp.__version__}; {'precise' if args.precise else 'fast_math'} build")
     print("| pop | lanes | threads per block | s / trial | snake-substeps/s | vs lanes=1 | "
           "bit-identical to lanes=1 |")
     print("|---|---|---|---|---|---|---|")

@@ -1,6 +1,6 @@
 """No NaN or runaway beyond the tests: many more extreme angle tables, on any device and build.
 
-    python bench/robustness.py [--device cuda:0] [--fast-math] [--seeds 10 11 12 13 14 15 16 17]
+    python bench/robustness.py [--device cuda:0] [--precise] [--seeds 10 11 12 13 14 15 16 17]
                                [--tables 1024] [--steps 30] [--full 1024]
 
 The tests' extreme tables (``_extreme_tables`` of tests/snakewarp/test_physics.py: random,
@@ -23,6 +23,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "snakewarp")]
 
+from bench.throughput import add_precise_option  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
 
@@ -36,18 +37,17 @@ def main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
-    ap.add_argument("--fast-math", action="store_true",
-                    help="approximate GPU arithmetic (SnakeConfig.fast_math)")
+    add_precise_option(ap)
     ap.add_argument("--seeds", nargs="+", type=int, default=list(range(10, 18)))
     ap.add_argument("--tables", type=int, default=1024, help="tables per seed")
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--full", type=int, default=1024, help="whole-trial tables (0: none)")
     args = ap.parse_args(argv)
-    short = SnakeConfig(n_steps=args.steps, fast_math=args.fast_math)
+    short = SnakeConfig(n_steps=args.steps, fast_math=not args.precise)
     sets = [(f"seed {seed}, {args.steps} steps", short, seed, args.tables) for seed in args.seeds]
     if args.full:
-        sets.append(("seed 0, full trials", SnakeConfig(fast_math=args.fast_math), 0, args.full))
-    print(f"# {args.device}{', fast_math' if args.fast_math else ''}: extreme tables "
+        sets.append(("seed 0, full trials", SnakeConfig(fast_math=not args.precise), 0, args.full))
+    print(f"# {args.device}{', precise GPU build' if args.precise else ''}: extreme tables "
           f"(bounds {MAX_SPEED_M_S:g} m/s, {MAX_ENERGY_J:g} J)")
     print("| set | tables | finite | fastest m/s | most J | deepest overlap mm "
           "| servo-substeps over the limit, worst snake | s |")

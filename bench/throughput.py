@@ -68,21 +68,32 @@ def mujoco_columns(snake: SnakeConfig, tables: np.ndarray, device: str) -> str:
     return f"MuJoCo Warp {sec:.2f} s/trial"
 
 
+#: the GPU build benches compile and time unless told ``--precise``: SnakeConfig's default
+FAST_MATH = SnakeConfig().fast_math
+
+
+def add_precise_option(ap: argparse.ArgumentParser) -> None:
+    """``--precise``: time the GPU's precise build (``SnakeConfig.fast_math=False``) instead of
+    the default approximate one; read it back as ``not args.precise``."""
+    ap.add_argument("--precise", action="store_true",
+                    help="the precise GPU build (SnakeConfig.fast_math=False; the CPU is "
+                    "precise either way)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--devices", nargs="+", default=None)
     ap.add_argument("--pops", nargs="+", type=int, default=[200, 2000, 20000])
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--substeps", type=int, default=None)
-    ap.add_argument("--fast-math", action="store_true",
-                    help="approximate GPU arithmetic (SnakeConfig.fast_math)")
+    add_precise_option(ap)
     ap.add_argument("--mujoco-max-pop", type=int, default=2000,
                     help="skip the MuJoCo columns above this population (0: never run them)")
     args = ap.parse_args()
     import warp as wp
 
     devices = args.devices or ["cpu"] + [d.alias for d in wp.get_cuda_devices()][:1]
-    base = SnakeConfig(n_steps=args.steps, fast_math=args.fast_math)
+    base = SnakeConfig(n_steps=args.steps, fast_math=not args.precise)
     snake = base if args.substeps is None else base.model_copy(update={"substeps": args.substeps})
     rng = np.random.default_rng(0)
     cores = os.cpu_count() or 1

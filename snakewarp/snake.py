@@ -72,12 +72,13 @@ class SnakeConfig(BaseModel):
         "physics tests' 64 extreme tables ran away (bench/servo_torque.py)",
     )
     fast_math: bool = Field(
-        False,
+        True,
         description="on a GPU, compile the physics with approximate division, square root and "
-        "transcendentals (Warp's fast_math): 1.17-1.21x faster on an H100 with end points "
-        "7-9 mm from the precise build after 1.5 s, but further from the CPU (fitness rank "
-        "correlation with the CPU 0.809 against 0.857 on 2,000 random genotypes; "
-        "bench/cuda_options.py). The CPU always computes precisely",
+        "transcendentals (Warp's fast_math): 1.2-1.33x faster on an H100 (Fig. 5 in 58 s "
+        "against 75 s), with the same statistical agreement with the CPU (fitness rank "
+        "correlation 0.87 against 0.90 precise on 2,000 random genotypes, bench/cpu_vs_cuda.py) "
+        "and the same robustness (bench/robustness.py). False: the precise build, as close to "
+        "the CPU as float order allows. The CPU always computes precisely",
     )
 
     @model_validator(mode="after")
