@@ -308,6 +308,24 @@ def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix
 
 
 @wp.func
+def servo_excess(worst: float, lam: wp.spatial_vector, kind: wp.vec2, lam_max: float) -> float:
+    """The larger of ``worst`` and the tracking servos' impulses of a joint's solve (rows 4
+    and 5 of ``lam``) over their limit ``lam_max``."""
+    out = worst
+    for k in range(2):
+        if kind[k] == KIND_MOTOR:
+            out = wp.max(out, wp.abs(lam[4 + k]) / lam_max)
+    return out
+
+
+@wp.func
+def span_of(span: wp.vec3i, lo: int, hi: int) -> wp.vec3i:
+    """``span`` (first and last joint to refactor, 1 once anything changed) widened to the
+    joints lo..hi."""
+    return wp.vec3i(wp.min(span[0], lo), wp.max(span[1], hi), 1)
+
+
+@wp.func
 def couple(
     j_l: wp.array2d(dtype=wp.spatial_matrix),
     j_x: wp.array2d(dtype=wp.spatial_matrix),
@@ -725,7 +743,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
         j_ang: wp.array2d(dtype=wp.vec2),
         j_kind: wp.array2d(dtype=wp.vec2),
         j_sat: wp.array2d(dtype=wp.vec2),  # sign of a motor saturated in the last substep, or 0
-        j_chg: wp.array2d(dtype=int),  # 1 = its active set changed in this sweep
         # scratch contacts [pop, n_seg * CONTACTS_PER_SEGMENT]
         c_a: wp.array2d(dtype=int),
         c_b: wp.array2d(dtype=int),
@@ -734,6 +751,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
         c_vn: wp.array2d(dtype=float),
         c_pen: wp.array2d(dtype=float),
         lane_stat: wp.array2d(dtype=wp.vec3),  # [pop, lanes] servo statistics of each lane
+        # [pop, lanes] each lane's part of a sweep, combined after a barrier: the worst servo
+        # excess of the joints it solved, and the first and last joint its checks changed
+        lane_worst: wp.array2d(dtype=float),
+        lane_span: wp.array2d(dtype=wp.vec3i),
         # outputs
         com: wp.array2d(dtype=wp.vec3),  # [pop, steps+1]
         segs: wp.array3d(dtype=wp.vec3),  # [pop, steps+1, n_seg] when record_segments
@@ -951,6 +972,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                 mid = n_joints // 2
                 top = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                 bot = n_joints - 1
+                worst = float(1.0)  # noqa: UP018 (a typed, mutable Warp local)
+                span = wp.vec3i(mid, mid, 0)
                 for sweep in range(sweeps):
                     # the blocks of the joints at bodies whose held contacts changed (all at first)
                     for j in range(lane, n_joints, wp.static(lanes)):
@@ -1019,13 +1042,18 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                             dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
                                              wp.transpose(j_bm[s, mid + 1]), dm, rhs)
                         factor(j_l, j_y, s, mid, dm, rhs)
-                        j_lam[s, mid] = upper_solve(j_l[s, mid], j_y[s, mid])
+                        lam_mid = upper_solve(j_l[s, mid], j_y[s, mid])
+                        j_lam[s, mid] = lam_mid
+                        worst = servo_excess(1.0, lam_mid, j_kind[s, mid], lam_motor_max)
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_MIDDLE, t_mark)
                     # back substitution from the middle outwards: step u < mid solves head-side
                     # joint mid - 1 - u, the others tail-side joints from mid + 1 on
+                    # (with the servos' worst excess over their limit, for the clamping below)
+                    if lane != 0:
+                        worst = 1.0
                     steps_u = end_steps(lane, wp.static(lanes), mid, n_joints - 1)
                     for u in range(steps_u[0], steps_u[1]):
                         j = mid - 1 - u
@@ -1035,13 +1063,19 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                             j = u + 1
                             nb = j - 1
                             edge = j
-                        back_solve(j_l, j_x, j_y, j_lam, s, j, edge, j_lam[s, nb])
+                        worst = servo_excess(worst,
+                                             back_solve(j_l, j_x, j_y, j_lam, s, j, edge,
+                                                        j_lam[s, nb]),
+                                             j_kind[s, j], lam_motor_max)
                     if wp.static(coop):
+                        lane_worst[s, lane] = worst
                         snake_sync(wp.static(lanes))
+                        worst = wp.max(lane_worst[s, 0], lane_worst[s, 1])  # the solving lanes
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_BACK_SUBSTITUTION, t_mark)
                     if sweep == sweeps - 1:
                         break
+                    span = wp.vec3i(mid, mid, 0)
                     # a contact that the joints would pull away from lets go; one whose
                     # tangential reaction exceeds the static cone slides (dynamic friction:
                     # velocity pass)
@@ -1069,19 +1103,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                                 held_inverse_mass(
                                     b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
                                 )
+                                # the blocks of its joints change (the next sweep recomputes them)
+                                span = span_of(span, wp.max(i - 1, 0), wp.min(i, n_joints - 1))
                         b_rel[s, i] = released
                     # clamping every servo over its limit at once overshoots (with its neighbours
                     # clamped too, most would then carry their joints past their targets): only
-                    # those at least halfway from the limit to the worst excess are clamped
-                    # (3.8 -> 3.5 sweeps a substep; physics README, "Fewer sweeps"). Read before
-                    # the barrier: the checks below change the kinds.
-                    worst = float(1.0)  # noqa: UP018 (a typed, mutable Warp local)
-                    for j in range(n_joints):
-                        lam_j = j_lam[s, j]
-                        kind_j = j_kind[s, j]
-                        for k in range(2):
-                            if kind_j[k] == KIND_MOTOR:
-                                worst = wp.max(worst, wp.abs(lam_j[4 + k]) / lam_motor_max)
+                    # those at least halfway from the limit to the worst excess (of the solve, in
+                    # the back substitution) are clamped (3.8 -> 3.5 sweeps a substep; physics
+                    # README, "Fewer sweeps")
                     clamp_at = lam_motor_max * 0.5 * (1.0 + worst)
                     # the first solve holds every contact as sticking, which asks the servos for
                     # more than the chain needs once the sliding ones let go: when the first check
@@ -1139,34 +1168,23 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                                 j_mask[s, j] = mask
                                 j_fix[s, j] = fix
                                 j_c[s, j] = c
-                        j_chg[s, j] = changed
+                                # its rows touch its neighbours' too
+                                span = span_of(span, wp.max(j - 1, 0),
+                                               wp.min(j + 1, n_joints - 1))
+                    # where the next sweep refactors from: the span of every lane's changes
                     if wp.static(coop):
+                        lane_span[s, lane] = span
                         snake_sync(wp.static(lanes))
+                        for k in range(wp.static(lanes)):
+                            part = lane_span[s, k]
+                            if part[2] != 0:
+                                span = span_of(span, part[0], part[1])
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_ACTIVE_SET, t_mark)
-                    # where to refactor from: a joint's change touches its neighbours' rows too, a
-                    # released body its two joints (whose blocks the next sweep recomputes)
-                    top = mid
-                    bot = mid
-                    touched = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                    for j in range(n_joints):
-                        lo_j = n_joints
-                        hi_j = -1
-                        if j_chg[s, j] > 0:
-                            lo_j = wp.max(j - 1, 0)
-                            hi_j = wp.min(j + 1, n_joints - 1)
-                        if b_rel[s, j] > 0:
-                            lo_j = wp.min(lo_j, wp.max(j - 1, 0))
-                            hi_j = wp.max(hi_j, j)
-                        if hi_j >= 0:
-                            touched = 1
-                            top = wp.min(top, lo_j)
-                            bot = wp.max(bot, hi_j)
-                    if b_rel[s, n_joints] > 0:
-                        touched = 1
-                        bot = wp.max(bot, n_joints - 1)
-                    if touched == 0:
+                    if span[2] == 0:
                         break
+                    top = span[0]
+                    bot = span[1]
                 for i in range(lane, n_seg, wp.static(lanes)):
                     imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
                     lin = wp.vec3(imp[0], imp[1], imp[2])

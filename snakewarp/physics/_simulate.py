@@ -378,8 +378,8 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
         *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
         *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
-        (J, int), (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
-        (lanes, wp.vec3),
+        (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
+        (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i),
     ]
     per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
         (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20)
