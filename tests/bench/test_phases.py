@@ -22,3 +22,4 @@ def test_warp_cost_is_the_groups_most_sweeps_over_the_sweeps_needed():
     # a short last group is left out: the first 2 snakes alone
     assert warp_cost(sweeps[:3], 2) == (3 + 1) * 2 / sweeps[:2].sum()
     assert warp_cost(np.full((8, 3), 2), 8) == 1.0  # equal snakes never wait
+
