@@ -12,6 +12,7 @@ baseline of ``snakewarp.host_processes``).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 import time
@@ -115,8 +116,10 @@ def main(argv=None) -> int:
         print(f"{v:10s} {n_succ:4d}/{len(cs):<3d} {sum(gens[v]) / len(cs):10.1f} "
               f"{i_min:12.0f} {str(i_star):>7s} {mean_ev:22.0f}")
     if {"lms", "canonical"} <= set(effort):
-        print(f"\neffort ratio canonical / LMS: "
-              f"{stats.effort_ratio(effort['canonical'], effort['lms']):.2f}  (paper: ~1.6)")
+        ratio = stats.effort_ratio(effort["canonical"], effort["lms"])
+        why = {0.0: " (LMS never succeeded)", math.inf: " (canonical never succeeded)"}.get(
+            ratio, " (neither succeeded)" if math.isnan(ratio) else "")
+        print(f"\neffort ratio canonical / LMS: {ratio:.2f}{why}  (paper: ~1.6)")
     return 0
 
 
