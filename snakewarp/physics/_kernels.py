@@ -320,7 +320,7 @@ def servo_excess(worst: float, lam: wp.spatial_vector, kind: wp.vec2, lam_max: f
 
 @wp.func
 def span_of(span: wp.vec3i, lo: int, hi: int) -> wp.vec3i:
-    """``span`` (first and last joint to refactor, 1 once anything changed) widened to the
+    """``span`` (the first and last joint whose terms changed, 1 once any did) widened to the
     joints lo..hi."""
     return wp.vec3i(wp.min(span[0], lo), wp.max(span[1], hi), 1)
 
@@ -967,13 +967,17 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                 # block Cholesky of the tridiagonal J W J^T dlam = -C, eliminated from both ends
                 # of the chain towards the middle joint at once (a twisted factorisation: half
                 # the serial recursion), only where something changed: the head side from joint
-                # `top` to `mid`, the tail side from `bot` to `mid`, the middle always. Rows
-                # that are free or force-limited are identity rows carrying their fixed lambda.
+                # `top` to `mid`, the tail side from `bot` to `mid`, the middle always; the
+                # terms only of the joints `t_lo`..`t_hi` whose terms changed (all at first).
+                # Rows that are free or force-limited are identity rows carrying their fixed
+                # lambda.
                 mid = n_joints // 2
                 top = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                 bot = n_joints - 1
+                t_lo = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                t_hi = n_joints - 1
                 worst = float(1.0)  # noqa: UP018 (a typed, mutable Warp local)
-                span = wp.vec3i(mid, mid, 0)
+                span = wp.vec3i(n_joints, -1, 0)
                 for sweep in range(sweeps):
                     # the blocks of the joints at bodies whose held contacts changed (all at first)
                     for j in range(lane, n_joints, wp.static(lanes)):
@@ -989,8 +993,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                             prof[s, N_PHASES + 1] = prof[s, N_PHASES + 1] + wp.int64(bot - top + 1)
                             col = N_PHASES + 2 + step * substeps + sub
                             prof[s, col] = prof[s, col] + wp.int64(1)
-                    # each joint's own terms ...
-                    for j in range(top + lane, bot + 1, wp.static(lanes)):
+                    # each changed joint's own terms ...
+                    for j in range(t_lo + lane, t_hi + 1, wp.static(lanes)):
                         m = j_mask[s, j]
                         f = j_fix[s, j]
                         af = mul_servo(j_d[s, j], f, 0)
@@ -1075,7 +1079,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         t_mark = tick(prof, s, lane, PH_BACK_SUBSTITUTION, t_mark)
                     if sweep == sweeps - 1:
                         break
-                    span = wp.vec3i(mid, mid, 0)
+                    span = wp.vec3i(n_joints, -1, 0)
                     # a contact that the joints would pull away from lets go; one whose
                     # tangential reaction exceeds the static cone slides (dynamic friction:
                     # velocity pass)
@@ -1171,7 +1175,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                                 # its rows touch its neighbours' too
                                 span = span_of(span, wp.max(j - 1, 0),
                                                wp.min(j + 1, n_joints - 1))
-                    # where the next sweep refactors from: the span of every lane's changes
+                    # which terms the next sweep recomputes (the span of every lane's changes) and
+                    # where it refactors from (that span and the middle)
                     if wp.static(coop):
                         lane_span[s, lane] = span
                         snake_sync(wp.static(lanes))
@@ -1183,8 +1188,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         t_mark = tick(prof, s, lane, PH_ACTIVE_SET, t_mark)
                     if span[2] == 0:
                         break
-                    top = span[0]
-                    bot = span[1]
+                    t_lo = span[0]
+                    t_hi = span[1]
+                    top = wp.min(t_lo, mid)
+                    bot = wp.max(t_hi, mid)
                 for i in range(lane, n_seg, wp.static(lanes)):
                     imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
                     lin = wp.vec3(imp[0], imp[1], imp[2])
