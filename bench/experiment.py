@@ -91,7 +91,7 @@ def main(argv=None) -> int:
             curves.setdefault(v, []).append([h["best"] for h in ckpt["history"]])
             evals.setdefault(v, []).append([h["evaluations"] for h in ckpt["history"]])
             gens.setdefault(v, []).append(len(ckpt["history"]))
-            simulated += ckpt["history"][-1]["evaluations"]
+            simulated += ckpt["history"][-1]["evaluations"] * s.cfg.fitness_replicas
 
     target, M, G = cfg.gp.target_fitness, args.population, args.generations + 1
     print(f"\n{args.name}: {args.runs} runs x {list(curves)} on {','.join(devices)}, "
@@ -100,8 +100,8 @@ def main(argv=None) -> int:
           f"{', precise GPU build' if args.precise else ''})")
     # runs that evolve differently simulate different numbers of new genotypes: per trial, the
     # wall time compares across them
-    print(f"simulated {simulated} snake-trials (new genotypes; {1e3 * total / simulated:.2f} ms "
-          "of wall time each)")
+    print(f"simulated {simulated} snake-trials (of new genotypes; {1e3 * total / simulated:.2f} "
+          "ms of wall time each)")
     if not args.no_baseline:
         print(f"generation 0 of all {len(specs)} runs: {t_separate:.2f} s as {len(specs)} "
               f"launches, {t_batched:.2f} s as one launch  (x{t_separate / t_batched:.1f})")
