@@ -342,20 +342,6 @@ def couple(
     becomes dm - X^T X and the right-hand side rhs - X^T y_prev."""
     xm = lower_solve_mat(j_l[s, prev], coupling)
     j_x[s, edge] = xm
-    return eliminated(j_y, s, prev, xm, dm, rhs)
-
-
-@wp.func
-def eliminated(
-    j_y: wp.array2d(dtype=wp.spatial_vector),
-    s: int,
-    prev: int,
-    xm: wp.spatial_matrix,
-    dm: wp.spatial_matrix,
-    rhs: wp.spatial_vector,
-):
-    """A block row with its factored neighbour ``prev`` eliminated, X = ``xm`` known:
-    dm - X^T X and rhs - X^T y_prev."""
     return gram_minus(dm, xm), rhs - wp.transpose(xm) @ j_y[s, prev]
 
 
@@ -1047,15 +1033,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                                 cb = wp.transpose(cb)
                             dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
                         factor(j_l, j_y, s, j, dm, rhs)
-                        # a side's last joint also takes the first step of the middle's
-                        # elimination, X = L^-1 B of the edge to the middle (kept in j_x): the
-                        # two sides' lanes do it at once, and where a side was not refactored
-                        # its X is unchanged
-                        if j == mid - 1:
-                            j_x[s, mid] = lower_solve_mat(j_l[s, j], j_bm[s, mid])
-                        if j == mid + 1:
-                            j_x[s, mid + 1] = lower_solve_mat(j_l[s, j],
-                                                              wp.transpose(j_bm[s, mid + 1]))
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
                     if wp.static(profile):
@@ -1064,9 +1041,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         dm = j_dm[s, mid]
                         rhs = j_rhs[s, mid]
                         if mid > 0:
-                            dm, rhs = eliminated(j_y, s, mid - 1, j_x[s, mid], dm, rhs)
+                            dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, j_bm[s, mid], dm, rhs)
                         if mid < n_joints - 1:
-                            dm, rhs = eliminated(j_y, s, mid + 1, j_x[s, mid + 1], dm, rhs)
+                            dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
+                                             wp.transpose(j_bm[s, mid + 1]), dm, rhs)
                         factor(j_l, j_y, s, mid, dm, rhs)
                         lam_mid = upper_solve(j_l[s, mid], j_y[s, mid])
                         j_lam[s, mid] = lam_mid
