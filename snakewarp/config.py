@@ -13,6 +13,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from lpcsg import GPConfig
+from snakewarp.rundir import read_json
 from snakewarp.scene import SCENES
 from snakewarp.snake import SnakeConfig
 
@@ -140,6 +141,17 @@ def validate_config(data: dict, source: str = "<config>") -> EvolveConfig:
         return EvolveConfig.model_validate(data)
     except ValidationError as e:
         raise ConfigError(f"{source}: {_describe(e)}") from None
+
+
+def run_config(path: str | Path) -> EvolveConfig:
+    """The resolved config a run directory stored (its ``config.json``), as that run ran: one
+    written before ``SnakeConfig.fast_math`` existed (eighth session) ran the precise GPU build,
+    and keeps it rather than today's default."""
+    data = read_json(path)
+    snake = data.get("snake") if isinstance(data, dict) else None
+    if isinstance(snake, dict) and "fast_math" not in snake:
+        data = {**data, "snake": {**snake, "fast_math": False}}
+    return validate_config(data, str(path))
 
 
 def _read_yaml(path: Path):

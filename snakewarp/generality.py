@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 import lpcsg
-from snakewarp.config import merge, scene_overrides, validate_config
+from snakewarp.config import merge, run_config, scene_overrides
 from snakewarp.evaluate import SnakeEvaluator
 from snakewarp.experiment import best_of_runs
 from snakewarp.replay import Genotype, replay
@@ -34,7 +34,7 @@ def evaluate_generality(adapted_dir: str | Path, out_dir: str | Path,
         raise RunDirError(f"{adapted_dir}: not an adaptation experiment (no seeds.json or runs)")
     if not seeds:
         raise RunDirError(f"{adapted_dir}: the experiment was not seeded with earlier gaits")
-    cfg = validate_config(read_json(run_cfg_path), str(run_cfg_path))
+    cfg = run_config(run_cfg_path)
     grammar = lpcsg.Grammar.from_file(run_cfg_path.parent / "grammar.bnf")
     sets = {"before": seeds, "after": [xml for _, xml in best_of_runs(adapted_dir)]}
     out.mkdir(parents=True, exist_ok=True)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import lpcsg
-from snakewarp.config import EvolveConfig, merge, scene_overrides, validate_config
+from snakewarp.config import EvolveConfig, merge, run_config, scene_overrides
 from snakewarp.evaluate import SnakeEvaluator
 from snakewarp.fitness import displacement, heading_deg
 from snakewarp.physics import physics_fingerprint
@@ -31,7 +31,7 @@ def load_genotype(source: str | Path, grammar: str | Path = "grammars/snake.bnf"
     """Read a run directory (its best-of-run) or a genotype XML file (with ``grammar``)."""
     source = Path(source)
     if source.is_dir():
-        run_cfg = validate_config(read_json(source / "config.json"), str(source / "config.json"))
+        run_cfg = run_config(source / "config.json")
         g = lpcsg.Grammar.from_file(source / "grammar.bnf")
         ckpt = read_json(source / "checkpoint.json") if (source / "checkpoint.json").exists() \
             else None

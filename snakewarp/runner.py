@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import lpcsg
-from snakewarp.config import EvolveConfig, validate_config
+from snakewarp.config import EvolveConfig, run_config
 from snakewarp.evaluate import SnakeEvaluator
 from snakewarp.physics import physics_fingerprint
 from snakewarp.rundir import RunDir, RunDirError, atomic_write, read_json, write_json
@@ -126,8 +126,7 @@ def resume_run(path: str | os.PathLike) -> Run:
     try:
         if not rundir.file("config.json").exists():
             raise RunDirError(f"{rundir.path}: no config.json, not a run directory")
-        cfg = validate_config(read_json(rundir.file("config.json")),
-                              str(rundir.file("config.json")))
+        cfg = run_config(rundir.file("config.json"))
         grammar = lpcsg.Grammar.from_file(rundir.file("grammar.bnf"))
         engine = lpcsg.GPEngine(grammar, cfg.gp)
         _warn_if_physics_changed(rundir)

@@ -145,3 +145,24 @@ def test_set_options_become_validated_overrides():
         merge(EvolveConfig(), parse_sets(["robot.radius_m=0.1"]))
     with pytest.raises(ConfigError, match=r"seed: no such group of fields \(setting seed.x\)"):
         merge(EvolveConfig(), parse_sets(["seed.x=1"]))
+
+
+def test_a_run_config_from_before_fast_math_keeps_the_precise_gpu_build(tmp_path):
+    """A run's stored config.json is read as that run ran: one written before
+    SnakeConfig.fast_math existed resumes with the precise GPU build, not today's default."""
+    from snakewarp.config import run_config
+    from snakewarp.rundir import write_json
+
+    stored = EvolveConfig().model_dump(mode="json")
+    assert stored["snake"]["fast_math"] is True  # today's default
+    write_json(tmp_path / "new.json", stored)
+    assert run_config(tmp_path / "new.json").snake.fast_math is True
+    del stored["snake"]["fast_math"]
+    write_json(tmp_path / "old.json", stored)
+    old = run_config(tmp_path / "old.json")
+    assert old.snake.fast_math is False
+    assert old.model_dump(exclude={"snake"}) == EvolveConfig().model_dump(exclude={"snake"})
+    stored["snake"]["n_segments"] = 1  # a bad stored field is still named with its file
+    write_json(tmp_path / "bad.json", stored)
+    with pytest.raises(ConfigError, match=r"bad\.json: snake\.n_segments"):
+        run_config(tmp_path / "bad.json")
