@@ -248,9 +248,9 @@ def simulate(
         share each snake (``simulate_kernel``), with the same results bit for bit; on the CPU
         that needs ``wp.config.enable_cpu_blocks`` (tests use it to check the cooperative
         kernel).
-    profile: run the kernel's profiling variant, which fills ``Rollout.phase_cycles`` and
-        ``Rollout.solver_sweeps`` (a benchmark aid, bench/phases.py; the other results are the
-        same).
+    profile: run the kernel's profiling variant, which fills ``Rollout.phase_cycles``,
+        ``Rollout.solver_sweeps`` and ``Rollout.substep_sweeps`` (a benchmark aid,
+        bench/phases.py; 8 bytes a snake-substep more memory; the other results are the same).
     Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
     """
     snake = SnakeConfig() if snake is None else snake
@@ -381,8 +381,9 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
         (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i),
     ]
+    prof_cols = len(PHASES) + 2 + steps * snake.substeps  # int64 counters of the profiled kernel
     per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
-        (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20)
+        (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20) + (8 * prof_cols if profile else 0)
     _check_fits(pop, per_snake, device)
     a = np.ascontiguousarray(a, dtype=np.float32)
     d_angles = wp.array(a, dtype=float, device=device)
@@ -397,8 +398,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     d_exc = z(pop, float)
     d_speed = z(pop, float)
     d_torque = z((pop, 2), float)
-    d_prof = wp.zeros((pop, len(PHASES) + 2 + steps * snake.substeps) if profile else (1, 1),
-                      dtype=wp.int64, device=device)
+    d_prof = wp.zeros((pop, prof_cols) if profile else (1, 1), dtype=wp.int64, device=device)
 
     def args(offset: int) -> list:
         return [
