@@ -74,7 +74,7 @@ class SnakeConfig(BaseModel):
     fast_math: bool = Field(
         True,
         description="on a GPU, compile the physics with approximate division, square root and "
-        "transcendentals (Warp's fast_math): 1.2-1.33x faster on an H100 (Fig. 5 in 52.6 s "
+        "transcendentals (Warp's fast_math): 1.1-1.3x faster on an H100 (Fig. 5 in 52.6 s "
         "against 65.4 s), with the same statistical agreement with the CPU (fitness rank "
         "correlation 0.87 against 0.90 precise on 2,000 random genotypes, bench/cpu_vs_cuda.py) "
         "and the same robustness (bench/robustness.py). False: the precise build, as close to "
