@@ -308,13 +308,13 @@ def gram_minus(d: wp.spatial_matrix, xm: wp.spatial_matrix) -> wp.spatial_matrix
 
 
 @wp.func
-def servo_excess(worst: float, lam: wp.spatial_vector, kind: wp.vec2, lam_max: float) -> float:
-    """The larger of ``worst`` and the tracking servos' impulses of a joint's solve (rows 4
-    and 5 of ``lam``) over their limit ``lam_max``."""
-    out = worst
+def servo_peak(peak: float, lam: wp.spatial_vector, kind: wp.vec2) -> float:
+    """The larger of ``peak`` and the tracking servos' impulses of a joint's solve (|rows 4
+    and 5| of ``lam``)."""
+    out = peak
     for k in range(2):
         if kind[k] == KIND_MOTOR:
-            out = wp.max(out, wp.abs(lam[4 + k]) / lam_max)
+            out = wp.max(out, wp.abs(lam[4 + k]))
     return out
 
 
@@ -751,9 +751,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
         c_vn: wp.array2d(dtype=float),
         c_pen: wp.array2d(dtype=float),
         lane_stat: wp.array2d(dtype=wp.vec3),  # [pop, lanes] servo statistics of each lane
-        # [pop, lanes] each lane's part of a sweep, combined after a barrier: the worst servo
-        # excess of the joints it solved, and the first and last joint its checks changed
-        lane_worst: wp.array2d(dtype=float),
+        # [pop, lanes] each lane's part of a sweep, combined after a barrier: the largest
+        # tracking-servo impulse of the joints it solved, and the first and last joint its
+        # checks changed
+        lane_peak: wp.array2d(dtype=float),
         lane_span: wp.array2d(dtype=wp.vec3i),
         # outputs
         com: wp.array2d(dtype=wp.vec3),  # [pop, steps+1]
@@ -976,7 +977,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                 bot = n_joints - 1
                 t_lo = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                 t_hi = n_joints - 1
-                worst = float(1.0)  # noqa: UP018 (a typed, mutable Warp local)
+                peak = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
                 span = wp.vec3i(n_joints, -1, 0)
                 for sweep in range(sweeps):
                     # the blocks of the joints at bodies whose held contacts changed (all at first)
@@ -1048,16 +1049,16 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         factor(j_l, j_y, s, mid, dm, rhs)
                         lam_mid = upper_solve(j_l[s, mid], j_y[s, mid])
                         j_lam[s, mid] = lam_mid
-                        worst = servo_excess(1.0, lam_mid, j_kind[s, mid], lam_motor_max)
+                        peak = servo_peak(0.0, lam_mid, j_kind[s, mid])
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_MIDDLE, t_mark)
                     # back substitution from the middle outwards: step u < mid solves head-side
                     # joint mid - 1 - u, the others tail-side joints from mid + 1 on
-                    # (with the servos' worst excess over their limit, for the clamping below)
+                    # (with the tracking servos' largest impulse, for the clamping below)
                     if lane != 0:
-                        worst = 1.0
+                        peak = 0.0
                     steps_u = end_steps(lane, wp.static(lanes), mid, n_joints - 1)
                     for u in range(steps_u[0], steps_u[1]):
                         j = mid - 1 - u
@@ -1067,14 +1068,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                             j = u + 1
                             nb = j - 1
                             edge = j
-                        worst = servo_excess(worst,
-                                             back_solve(j_l, j_x, j_y, j_lam, s, j, edge,
-                                                        j_lam[s, nb]),
-                                             j_kind[s, j], lam_motor_max)
+                        peak = servo_peak(peak,
+                                          back_solve(j_l, j_x, j_y, j_lam, s, j, edge,
+                                                     j_lam[s, nb]),
+                                          j_kind[s, j])
                     if wp.static(coop):
-                        lane_worst[s, lane] = worst
+                        lane_peak[s, lane] = peak
                         snake_sync(wp.static(lanes))
-                        worst = wp.max(lane_worst[s, 0], lane_worst[s, 1])  # the solving lanes
+                        peak = wp.max(lane_peak[s, 0], lane_peak[s, 1])  # the solving lanes
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_BACK_SUBSTITUTION, t_mark)
                     if sweep == sweeps - 1:
@@ -1114,7 +1115,9 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                     # clamped too, most would then carry their joints past their targets): only
                     # those at least halfway from the limit to the worst excess (of the solve, in
                     # the back substitution) are clamped (3.8 -> 3.5 sweeps a substep; physics
-                    # README, "Fewer sweeps")
+                    # README, "Fewer sweeps"). One division, not one a servo: it rounds
+                    # monotonically, so max(|lam|) / limit = max(|lam| / limit) exactly
+                    worst = wp.max(1.0, peak / lam_motor_max)
                     clamp_at = lam_motor_max * 0.5 * (1.0 + worst)
                     # the first solve holds every contact as sticking, which asks the servos for
                     # more than the chain needs once the sliding ones let go: when the first check
