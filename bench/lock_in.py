@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 from bench.vs_mujoco import chain_pose  # noqa: E402
-from snakewarp.gaits import REFERENCE_GAITS  # noqa: E402
+from snakewarp.gaits import REFERENCE_GAITS, perturbed_copies  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
 
@@ -86,10 +86,7 @@ def main() -> None:
     one = REFERENCE_GAITS[args.gait](base).astype(np.float32)
     reps = -(-snake.n_steps // len(one))  # the gait is periodic: repeat it for longer trials
     one = np.concatenate([one] * reps)[: snake.n_steps]
-    rng = np.random.default_rng(0)
-    tables = np.repeat(one[None], args.copies, 0)
-    tables = (tables + rng.normal(0.0, 1e-3, tables.shape)).astype(np.float32)
-    tables[0] = one
+    tables = perturbed_copies(one[None], args.copies)
     engines = {f"snakewarp, {args.substeps} substeps":
                simulate(tables, snake, record="segments").segments.astype(np.float64)}
     try:

@@ -43,7 +43,7 @@ if str(_ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(_ROOT))
 
 from snakewarp.mujoco_twin import MujocoSnakeOptions, simulate_mujoco
-from snakewarp.gaits import REFERENCE_GAITS
+from snakewarp.gaits import REFERENCE_GAITS, perturbed_copies
 from snakewarp.snake import SnakeConfig
 
 SPEED_TOLERANCE = 0.5  # relative, +-50 %
@@ -76,6 +76,8 @@ class GaitRow:
     speed_ok: bool
     heading_ok: bool
     rank_ok: bool
+    snakewarp_sem: float = 0.0  # standard error of the speed over the copies (m/s; 0: one)
+    mujoco_sem: float = 0.0
 
     @property
     def passed(self) -> bool:
@@ -87,6 +89,18 @@ def motion(com: np.ndarray, trial_s: float) -> Motion:
     d = np.asarray(com[-1], dtype=np.float64) - np.asarray(com[0], dtype=np.float64)
     dist = float(math.hypot(d[0], d[1]))
     return Motion(dist / trial_s, float(math.degrees(math.atan2(d[1], d[0]))), dist)
+
+
+def ensemble_motion(coms: np.ndarray, trial_s: float) -> tuple[Motion, float]:
+    """coms: [copies, steps + 1, 3] (m) of one gait's perturbed copies -> (mean speed, heading
+    of the mean displacement, mean distance; standard error of the speed in m/s, 0 for one
+    copy)."""
+    ms = [motion(c, trial_s) for c in coms]
+    d = np.mean([np.asarray(c[-1], np.float64) - np.asarray(c[0], np.float64) for c in coms], 0)
+    speeds = np.array([m.speed_m_s for m in ms])
+    sem = float(speeds.std(ddof=1) / math.sqrt(len(ms))) if len(ms) > 1 else 0.0
+    dist = float(np.mean([m.distance_m for m in ms]))
+    return Motion(dist / trial_s, float(math.degrees(math.atan2(d[1], d[0]))), dist), sem
 
 
 def heading_diff(a_deg: float, b_deg: float) -> float:
@@ -106,6 +120,7 @@ def compare(
     sw: list[Motion],
     mj: list[Motion],
     mj_half: list[Motion] | None = None,
+    sems: tuple[list[float], list[float]] | None = None,
 ) -> list[GaitRow]:
     """Rows of the table from both engines' motions, in the order of ``names``.
 
@@ -113,7 +128,8 @@ def compare(
     have no heading to compare; such a gait passes when it is still in both engines.
     ``rank_ok``: the gait is faster or slower than each other gait in snakewarp as it is in
     MuJoCo, for every pair whose MuJoCo speeds differ by more than RANK_MARGIN (closer pairs are
-    within the reference's own uncertainty and are not ranked).
+    within the reference's own uncertainty and are not ranked). ``sems``: the standard errors
+    of both engines' speeds (m/s) where the motions are ensemble means (``ensemble_motion``).
     """
 
     def rankable(ms: list[Motion]) -> list[float]:
@@ -157,6 +173,8 @@ def compare(
                 speed_ok=speed_ok,
                 heading_ok=heading_ok,
                 rank_ok=order_agrees(k),
+                snakewarp_sem=0.0 if sems is None else sems[0][k],
+                mujoco_sem=0.0 if sems is None else sems[1][k],
             )
         )
     return rows
@@ -244,6 +262,9 @@ def format_table(rows: list[GaitRow]) -> str:
         f"{'sw deg':>7s} {'mj deg':>7s} {'d deg':>6s} {'rk sw':>5s} {'rk mj':>5s} "
         f"{'mj drift':>14s}  result"
     )
+    spread = any(r.snakewarp_sem or r.mujoco_sem for r in rows)
+    if spread:
+        head = head.replace("mj m/s", "mj m/s    sw +-    mj +-", 1)
     lines = [head, "-" * len(head)]
     for r in rows:
         drift = ""
@@ -265,8 +286,9 @@ def format_table(rows: list[GaitRow]) -> str:
             for n, ok in (("speed", r.speed_ok), ("heading", r.heading_ok), ("rank", r.rank_ok))
             if not ok
         ]
+        sem = f" {r.snakewarp_sem:8.4f} {r.mujoco_sem:8.4f}" if spread else ""
         lines.append(
-            f"{r.gait:20s} {r.snakewarp.speed_m_s:7.4f} {r.mujoco.speed_m_s:7.4f} "
+            f"{r.gait:20s} {r.snakewarp.speed_m_s:7.4f} {r.mujoco.speed_m_s:7.4f}{sem} "
             f"{ratio:>6s} {deg(r.snakewarp):>7s} {deg(r.mujoco):>7s} "
             f"{dh:>6s} {r.rank_snakewarp:5d} {r.rank_mujoco:5d} {drift:>14s}  "
             + ("PASS" if not fails else "FAIL (" + ", ".join(fails) + ")")
@@ -309,11 +331,18 @@ def run(
     timestep: float = 0.0001,
     spread: bool = True,
     options: MujocoSnakeOptions = MujocoSnakeOptions(),
+    copies: int = 1,
 ) -> tuple[list[GaitRow], dict[str, float]]:
     """Simulate the gaits ``names`` (angle tables [gaits, steps, joints, 2]) in both engines
-    (MuJoCo with ``options``). Returns rows and wall seconds."""
+    (MuJoCo with ``options``). With ``copies`` > 1 each gait is an ensemble of that many
+    copies (``perturbed_copies``: copy 0 exact, the others with 1 mrad of noise) and its row
+    compares the ensemble means; a table of zeros stays exact in every copy (noise on it
+    would measure the response to jitter, not a gait). Returns rows and wall seconds."""
     from snakewarp.physics import simulate
 
+    exact = np.repeat(~np.asarray(tables).any(axis=(1, 2, 3)), copies)
+    tables = np.where(exact[:, None, None, None], np.repeat(tables, copies, axis=0),
+                      perturbed_copies(tables, copies))
     t0 = time.perf_counter()
     rollout = simulate(tables, snake, device=device)
     t1 = time.perf_counter()
@@ -322,11 +351,16 @@ def run(
     com_half = (simulate_mujoco(tables, snake, timestep=0.5 * timestep, options=options)
                 if spread else None)
     t3 = time.perf_counter()
-    sw = [motion(c, snake.trial_s) for c in np.asarray(rollout.com)]
-    mj = [motion(c, snake.trial_s) for c in com_mj]
-    half = None if com_half is None else [motion(c, snake.trial_s) for c in com_half]
+    def per_gait(coms: np.ndarray) -> tuple[list[Motion], list[float]]:
+        out = [ensemble_motion(c, snake.trial_s)
+               for c in np.asarray(coms).reshape(len(names), copies, *coms.shape[1:])]
+        return [m for m, _ in out], [s for _, s in out]
+
+    sw, sw_sem = per_gait(np.asarray(rollout.com))
+    mj, mj_sem = per_gait(com_mj)
+    half = None if com_half is None else per_gait(com_half)[0]
     seconds = {"snakewarp_s": t1 - t0, "mujoco_s": t2 - t1, "mujoco_half_step_s": t3 - t2}
-    return compare(names, sw, mj, half), seconds
+    return compare(names, sw, mj, half, (sw_sem, mj_sem) if copies > 1 else None), seconds
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -356,6 +390,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--self-friction", type=float, default=None, metavar="MU",
                    help="MuJoCo friction between two spheres of the snake (default: as against "
                         "the ground); 0 makes self contacts frictionless")
+    p.add_argument("--copies", type=int, default=1, metavar="N",
+                   help="compare ensemble means of N copies of each gait, copy 0 exact and the "
+                        "others with 1 mrad of noise, in both engines (chaotic gaits: one "
+                        "trajectory is one sample); default 1, the exact tables only")
     p.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
     args = p.parse_args(argv)
     if args.runs is not None:
@@ -372,16 +410,21 @@ def main(argv: list[str] | None = None) -> int:
     if args.rolling_resistance is not None:
         snake = SnakeConfig.model_validate(
             snake.model_dump() | {"rolling_resistance_m": args.rolling_resistance})
+    if args.copies < 1:
+        p.error(f"--copies must be >= 1, got {args.copies}")
     rows, seconds = run(snake, names, tables, args.device, args.timestep, not args.no_spread,
                         MujocoSnakeOptions(noslip_iterations=args.noslip,
-                                           self_friction=args.self_friction))
+                                           self_friction=args.self_friction), args.copies)
     print(
         f"snakewarp (device {args.device}, {snake.substeps} substeps/control step, rolling "
         f"resistance {snake.rolling_resistance_m:g} m) vs MuJoCo "
         f"(timestep {args.timestep * 1e3:g} ms, {args.noslip} no-slip iterations, self "
         f"friction {'as the ground' if args.self_friction is None else args.self_friction}); "
         f"{snake.n_steps} steps x "
-        f"{snake.dt_control_s:g} s; sw = snakewarp, mj = MuJoCo, ratio = sw/mj, "
+        f"{snake.dt_control_s:g} s"
+        + (f"; means of {args.copies} copies (1 mrad noise), +- standard errors"
+           if args.copies > 1 else "")
+        + "; sw = snakewarp, mj = MuJoCo, ratio = sw/mj, "
         "mj drift = MuJoCo at half its timestep (speed factor, heading change)"
     )
     print(format_table(rows))
@@ -398,6 +441,7 @@ def main(argv: list[str] | None = None) -> int:
             json.dumps(
                 {
                     "timestep_s": args.timestep,
+                    "copies": args.copies,
                     "device": args.device,
                     "snake": snake.model_dump(),
                     "seconds": seconds,

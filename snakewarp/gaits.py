@@ -39,6 +39,7 @@ __all__ = [
     "REFERENCE_GAITS",
     "lateral_undulation",
     "mirror",
+    "perturbed_copies",
     "rectilinear",
     "rolling",
     "serpenoid",
@@ -198,6 +199,21 @@ def mirror(table: np.ndarray) -> np.ndarray:
     horizontal angles negated, vertical unchanged. Any leading shape ``[..., joints, 2]``."""
     out = np.array(table, dtype=np.float32, copy=True)
     out[..., 0] = -out[..., 0]
+    return out
+
+
+def perturbed_copies(tables: np.ndarray, copies: int, noise_rad: float = 1e-3,
+                     seed: int = 0) -> np.ndarray:
+    """An ensemble of each gait: float32 ``[len(tables) * copies, steps, joints, 2]``, gait-major,
+    from ``tables`` ``[gaits, steps, joints, 2]`` (rad). Copy 0 of each gait is exact, the others
+    add Gaussian noise of ``noise_rad`` to every angle (seed ``seed``). Chaotic gaits are
+    measured by such an ensemble's mean, not by one trajectory."""
+    if copies < 1:
+        raise ValueError(f"perturbed_copies: copies must be >= 1, got {copies}")
+    t = np.repeat(np.asarray(tables, dtype=np.float32), copies, axis=0)
+    rng = np.random.default_rng(seed)
+    out = (t + rng.normal(0.0, noise_rad, t.shape)).astype(np.float32)
+    out[::copies] = t[::copies]
     return out
 
 

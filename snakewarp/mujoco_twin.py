@@ -42,7 +42,9 @@ samples the centre of mass; ``mujoco_cpu_steps_per_s`` times one model on one co
 
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -276,8 +278,10 @@ def simulate_mujoco(
     scene_boxes: np.ndarray | None = None,
     record: str = "com",
     options: MujocoSnakeOptions = MujocoSnakeOptions(),
+    threads: int | None = None,
 ) -> np.ndarray:
-    """Run each individual's angle table in MuJoCo (CPU, one after another).
+    """Run each individual's angle table in MuJoCo (CPU; the population split over ``threads``
+    threads, default one a core, each individual's trial serial).
 
     angles: [pop, steps, joints, 2] desired angles (rad), each held for ``dt_control_s``.
     Returns the centre of mass [pop, steps + 1, 3] (m), index 0 the initial pose; with
@@ -293,20 +297,30 @@ def simulate_mujoco(
     a = _check_angles(angles, snake)
     pop, steps = a.shape[:2]
     model = build_model(snake, scene_boxes, timestep, options)
-    data = mujoco.MjData(model)
     nstep = _substeps(snake, timestep)
     ids = _segment_body_ids(model, snake)
     segs = np.empty((pop, steps + 1, snake.n_segments, 3))
-    for p in range(pop):
-        mujoco.mj_resetData(model, data)
-        mujoco.mj_kinematics(model, data)
-        segs[p, 0] = data.xpos[ids]
-        for s in range(steps):
-            data.ctrl[:] = a[p, s].reshape(-1)
-            mujoco.mj_step(model, data, nstep)
-            # mj_step leaves xpos at the start of its last step; bring it up to date.
+
+    def run(first: int, last: int) -> None:  # individuals [first, last) on one MjData
+        data = mujoco.MjData(model)
+        for p in range(first, last):
+            mujoco.mj_resetData(model, data)
             mujoco.mj_kinematics(model, data)
-            segs[p, s + 1] = data.xpos[ids]
+            segs[p, 0] = data.xpos[ids]
+            for s in range(steps):
+                data.ctrl[:] = a[p, s].reshape(-1)
+                mujoco.mj_step(model, data, nstep)
+                # mj_step leaves xpos at the start of its last step; bring it up to date.
+                mujoco.mj_kinematics(model, data)
+                segs[p, s + 1] = data.xpos[ids]
+
+    n = max(1, min(pop, threads or os.cpu_count() or 1))
+    bounds = [pop * k // n for k in range(n + 1)]
+    if n == 1:
+        run(0, pop)
+    else:  # mj_step releases the GIL: one MjData per thread, the model shared
+        with ThreadPoolExecutor(n) as pool:
+            list(pool.map(run, bounds[:-1], bounds[1:]))
     if record == "segments":
         return segs
     return segs.mean(axis=2)  # equal sphere masses

@@ -11,6 +11,7 @@ from snakewarp.gaits import (
     REFERENCE_GAITS,
     lateral_undulation,
     mirror,
+    perturbed_copies,
     rectilinear,
     rolling,
     serpenoid,
@@ -121,3 +122,19 @@ def test_bad_arguments_raise() -> None:
         sidewinding(SNAKE, period_s=0.0)
     with pytest.raises(ValueError, match="steps"):
         zero(SNAKE, steps=0)
+
+
+def test_perturbed_copies_keep_copy_zero_exact_and_are_seeded() -> None:
+    tables = np.stack([sidewinding(SNAKE), rolling(SNAKE)])
+    ens = perturbed_copies(tables, 4)
+    assert ens.shape == (8, *tables.shape[1:]) and ens.dtype == np.float32
+    np.testing.assert_array_equal(ens[0], tables[0])
+    np.testing.assert_array_equal(ens[4], tables[1])
+    noise = ens.reshape(2, 4, *tables.shape[1:]) - tables[:, None]
+    assert 0.9e-3 < noise[:, 1:].std() < 1.1e-3  # 1 mrad
+    assert not np.array_equal(ens[1], ens[2])
+    np.testing.assert_array_equal(ens, perturbed_copies(tables, 4))
+    assert not np.array_equal(ens, perturbed_copies(tables, 4, seed=1))
+    np.testing.assert_array_equal(perturbed_copies(tables, 1), tables)
+    with pytest.raises(ValueError, match="copies"):
+        perturbed_copies(tables, 0)

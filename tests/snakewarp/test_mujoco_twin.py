@@ -13,7 +13,8 @@ mujoco = pytest.importorskip("mujoco")
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository root, for bench.vs_mujoco
 
 from snakewarp.mujoco_twin import build_mjcf, build_model, simulate_mujoco
-from bench.vs_mujoco import Motion, compare, heading_diff, motion, speed_ranks
+from bench.vs_mujoco import (Motion, compare, ensemble_motion, format_table, heading_diff, motion,
+                             speed_ranks)
 from snakewarp.gaits import sidewinding, zero
 from snakewarp.snake import SnakeConfig
 
@@ -119,6 +120,33 @@ def test_comparison_helpers() -> None:
         [Motion(0.09, 0, 0.81), Motion(0.1, 0, 0.9)],
     )
     assert all(r.passed for r in close)
+
+
+def test_ensemble_rows_compare_the_means_and_show_their_errors() -> None:
+    start = [0.0, 0.0, 0.05]
+    coms = np.array([[start, [0.9, 0.0, 0.05]], [start, [0.0, 0.9, 0.05]]])
+    m, sem = ensemble_motion(coms, 9.0)
+    assert m.speed_m_s == pytest.approx(0.1) and m.distance_m == pytest.approx(0.9)
+    assert m.heading_deg == pytest.approx(45)  # of the mean displacement
+    assert sem == 0.0  # both copies travel 0.9 m
+    faster = np.array([[start, [1.8, 0.0, 0.05]], [start, [0.0, 0.9, 0.05]]])
+    m2, sem2 = ensemble_motion(faster, 9.0)
+    assert m2.speed_m_s == pytest.approx(0.15) and sem2 == pytest.approx(0.05)
+    assert ensemble_motion(coms[:1], 9.0)[1] == 0.0
+    rows = compare(["a"], [m2], [m], sems=([sem2], [sem]))
+    assert rows[0].snakewarp_sem == pytest.approx(0.05) and rows[0].mujoco_sem == 0.0
+    table = format_table(rows)
+    assert "sw +-" in table and "0.0500" in table
+    assert "sw +-" not in format_table(compare(["a"], [m2], [m]))
+
+
+def test_simulate_mujoco_splits_the_population_over_threads_bit_for_bit() -> None:
+    tables = np.stack([sidewinding(SNAKE, waves=w)[:6] for w in (1.0, 1.5, 2.0)])
+    one = simulate_mujoco(tables, SNAKE, timestep=TIMESTEP, threads=1)
+    np.testing.assert_array_equal(simulate_mujoco(tables, SNAKE, timestep=TIMESTEP, threads=2),
+                                  one)
+    np.testing.assert_array_equal(simulate_mujoco(tables[1:2], SNAKE, timestep=TIMESTEP,
+                                                  threads=4), one[1:2])
 
 
 def test_evolved_gaits_cross_check_reads_every_run_under_a_directory(tmp_path) -> None:
