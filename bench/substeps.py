@@ -2,14 +2,19 @@
 
     python bench/substeps.py [--substeps 10 20 40 80] [--replicas 8] [--steps 180]
     python bench/substeps.py --runs EXPERIMENT_DIR [--substeps 20 40 80] [--replicas 4]
+    python bench/substeps.py --substeps 20 40 80 160 320 --replicas 16 --mujoco 0.0001 0.00005
 
 Fitness = 100 * displacement / (2 * body_length), as in the paper. Each reference gait of
-``snakewarp.gaits.REFERENCE_GAITS`` is run as an ensemble of ``replicas`` copies whose angles are
-perturbed by 1 mrad (seeded): some gaits are chaotic (a 0.1 mrad change moves their end point by
+``snakewarp.gaits.REFERENCE_GAITS`` is run as an ensemble of ``replicas`` copies
+(``snakewarp.gaits.perturbed_copies``: copy 0 exact, the others perturbed by 1 mrad): some gaits are chaotic (a 0.1 mrad change moves their end point by
 tens of percent), so a single run says nothing about convergence; the ensemble mean does.
 Prints a Markdown table: mean fitness +- standard error per substep count, and the relative change
 of the mean when the substeps double. The default substep count is the smallest N for which every
 gait's mean changes by < 5 % from N to 2N, or by less than two standard errors for chaotic gaits.
+
+``--mujoco 0.0001 0.00005`` adds MuJoCo's fitness of the same ensembles at those timesteps (s; the
+``mujoco`` extra, a few minutes a timestep on 2 cores), the reference the substeps converge to or
+not.
 
 ``--runs DIR`` takes the best-of-run gaits of the run directories under DIR instead (with their
 own recorded robot): evolution selects whatever its step size over-rewards, so this shows how
@@ -29,7 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from snakewarp.fitness import fitness
-from snakewarp.gaits import REFERENCE_GAITS
+from snakewarp.gaits import REFERENCE_GAITS, perturbed_copies
 from snakewarp.physics import simulate
 from snakewarp.snake import SnakeConfig
 
@@ -42,11 +47,12 @@ def main() -> None:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--runs", type=Path, default=None,
                     help="best-of-run gaits of the run directories under this one")
+    ap.add_argument("--mujoco", nargs="*", type=float, default=[], metavar="TIMESTEP",
+                    help="also MuJoCo's fitness of the same ensembles at these timesteps (s)")
     args = ap.parse_args()
     import warp as wp
 
     wp.config.quiet = True
-    rng = np.random.default_rng(0)
     if args.runs is not None:
         from bench.vs_mujoco import evolved_gaits
 
@@ -55,8 +61,7 @@ def main() -> None:
         names = [n for n in REFERENCE_GAITS if n != "zero"]
         base = SnakeConfig(n_steps=args.steps)
         tables = np.stack([REFERENCE_GAITS[n](base) for n in names])
-    tables = np.repeat(tables, args.replicas, axis=0)
-    tables = tables + rng.normal(0.0, 1e-3, tables.shape).astype(np.float32)
+    tables = perturbed_copies(tables, args.replicas)
     means, sems, secs = {}, {}, {}
     for n in args.substeps:
         snake = base.model_copy(update={"substeps": n})
@@ -66,15 +71,28 @@ def main() -> None:
         f = f.reshape(len(names), args.replicas)
         means[n] = f.mean(axis=1)
         sems[n] = f.std(axis=1, ddof=1) / np.sqrt(args.replicas)
+    mj_cells = {}
+    if args.mujoco:
+        from snakewarp.mujoco_twin import simulate_mujoco
+
+        for ts in args.mujoco:
+            t0 = time.perf_counter()
+            f = fitness(simulate_mujoco(tables, base, timestep=ts), base)
+            f = f.reshape(len(names), args.replicas)
+            mj_cells[f"MuJoCo {ts * 1e3:g} ms"] = (
+                [f"{m:.1f} ± {e:.1f}" for m, e in
+                 zip(f.mean(axis=1), f.std(axis=1, ddof=1) / np.sqrt(args.replicas))],
+                time.perf_counter() - t0)
     subs = args.substeps
     print(
         "| gait | "
         + " | ".join(f"{n} substeps" for n in subs)
         + " | "
         + " | ".join(f"{a}->{b}" for a, b in itertools.pairwise(subs))
+        + "".join(f" | {k}" for k in mj_cells)
         + " |"
     )
-    print("|---" * (1 + 2 * len(subs) - 1) + "|")
+    print("|---" * (1 + 2 * len(subs) - 1 + len(mj_cells)) + "|")
     ok = {n: True for n in subs[:-1]}
     for g, name in enumerate(names):
         cells = [f"{means[n][g]:.1f} ± {sems[n][g]:.1f}" for n in subs]
@@ -85,9 +103,11 @@ def main() -> None:
             passed = rel < 0.05 or abs(means[b][g] - means[a][g]) < noise
             ok[a] &= bool(passed)
             changes.append(f"{100 * rel:.0f}%{'' if passed else ' ✗'}")
-        print(f"| {name} | " + " | ".join(cells) + " | " + " | ".join(changes) + " |")
+        print(f"| {name} | " + " | ".join(cells) + " | " + " | ".join(changes)
+              + "".join(f" | {c[g]}" for c, _ in mj_cells.values()) + " |")
     print(
         "| wall s | " + " | ".join(f"{secs[n]:.1f}" for n in subs) + " |" + " |" * (len(subs) - 1)
+        + "".join(f" {s:.1f} |" for _, s in mj_cells.values())
     )
     if args.runs is not None:
         print("\nmedian fitness over the gaits: " + ", ".join(
