@@ -331,10 +331,14 @@ def simulate_mujoco(
 CHECK_TIMESTEP_S = 1e-4
 
 
-def evaluate_in_mujoco(phenotypes: list[str], cfg, timestep: float = CHECK_TIMESTEP_S) -> dict:
+def evaluate_in_mujoco(phenotypes: list[str], cfg, timestep: float = CHECK_TIMESTEP_S,
+                       ensemble: bool = False) -> dict:
     """The phenotypes' trials in MuJoCo under a run's ``EvolveConfig`` (robot, scene, damage,
     fitness kind): ``{"fitness", "speed_m_s", "heading_deg"}``, float64 arrays [n] (heading of
-    the final displacement, degrees from +x)."""
+    the final displacement, degrees from +x). With ``ensemble`` and a run that scored each
+    genotype as the mean of ``fitness_replicas`` perturbed trials, also ``"ensemble_fitness"``
+    [n]: that mean in MuJoCo, over the same perturbations (``SnakeEvaluator.trials``; the others
+    are of the unperturbed trial, replica 0)."""
     try:
         import mujoco  # noqa: F401
     except ImportError:
@@ -347,12 +351,18 @@ def evaluate_in_mujoco(phenotypes: list[str], cfg, timestep: float = CHECK_TIMES
     s = cfg.snake
     ev = SnakeEvaluator.from_config(cfg)
     boxes = ev.scene.boxes
-    com = simulate_mujoco(angle_table(list(phenotypes), s), s, timestep=timestep,
+    replicas = cfg.fitness_replicas if ensemble else 1
+    tables = ev.trials(list(phenotypes)) if replicas > 1 else angle_table(list(phenotypes), s)
+    com = simulate_mujoco(tables, s, timestep=timestep,
                           scene_boxes=boxes if len(boxes) else None,
                           options=MujocoSnakeOptions(dead_joints=tuple(ev.dead_joints)))
-    return {"fitness": fitness(com, s, cfg.fitness),
-            "speed_m_s": displacement(com, cfg.fitness) / s.trial_s,
-            "heading_deg": heading_deg(com)}
+    fit = fitness(com, s, cfg.fitness).reshape(-1, replicas)
+    com = com[::replicas]  # replica 0 of each: the unperturbed trial
+    out = {"fitness": fit[:, 0], "speed_m_s": displacement(com, cfg.fitness) / s.trial_s,
+           "heading_deg": heading_deg(com)}
+    if replicas > 1:
+        out["ensemble_fitness"] = fit.mean(axis=1)
+    return out
 
 
 def mujoco_cpu_steps_per_s(

@@ -55,7 +55,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     with damage, or with other config ``overrides`` such as ``{"snake.substeps": 40}``) and
     write the outputs. With ``mujoco`` the same table also runs in MuJoCo
     (``snakewarp.mujoco_twin``, 0.1 ms step, the ``mujoco`` extra), whose fitness is reported
-    beside this engine's.
+    beside this engine's (and, for a run that scored perturbed replicas, their mean too).
 
     Returns the summary also written to ``out_dir/replay.json`` (fitness, displacement, files).
     """
@@ -77,7 +77,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
     if mujoco:  # before any file is written
         from snakewarp.mujoco_twin import CHECK_TIMESTEP_S, evaluate_in_mujoco
 
-        mj = evaluate_in_mujoco([phen], cfg)
+        mj = evaluate_in_mujoco([phen], cfg, ensemble=ensemble is not None)
         summary_mj = {f"mujoco_{k}": float(v[0]) for k, v in mj.items()}
         summary_mj["mujoco_timestep_s"] = CHECK_TIMESTEP_S
     title = f"{cfg.scene}, fitness {fit:.1f} ({cfg.fitness})" + (
@@ -136,6 +136,11 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
                      f"at {1e3 * summary['mujoco_timestep_s']:g} ms: this engine's fitness is "
                      f"{ratio:.2f}x "
                      f"its; heading {turn:+.0f} deg from this one's)")
+        if ensemble is not None:
+            mj_ens = summary["mujoco_ensemble_fitness"]
+            lines.append(f"mujoco ens.    {mj_ens:.4f} (the same {cfg.fitness_replicas} trials in "
+                         f"MuJoCo: this engine's ensemble is "
+                         f"{ensemble / mj_ens if mj_ens > 0 else float('inf'):.2f}x its)")
     lines.append(f"servo torque   worst {summary['max_torque_ratio']:.2f}x its limit in a substep, "
                  f"{100 * summary['over_torque_share']:.2f} % of servo-substeps over 1.05x")
     lines.append(f"plausibility   fastest sphere {summary['max_speed_m_s']:.2f} m/s, deepest "

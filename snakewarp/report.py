@@ -875,7 +875,9 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path) -> Pa
 
     doc.h(2, "Best-of-run gaits in MuJoCo")
     doc.p(f"Each finished run's best-of-run gait, its angle table run in MuJoCo (the same robot, "
-          f"scene and damage; {1e3 * CHECK_TIMESTEP_S:g} ms step; `snakewarp.mujoco_twin`). A "
+          f"scene and damage; {1e3 * CHECK_TIMESTEP_S:g} ms step; `snakewarp.mujoco_twin`); a run "
+          "that scored the mean of perturbed replicas is compared as that mean, over the same "
+          "perturbations (generation 0's where the run drew new ones). A "
           "ratio far above 1 means the gait uses something this engine rewards and MuJoCo does "
           "not (physics README, \"Evolved gaits\").")
     rows, csv_rows = [], []
@@ -884,8 +886,9 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path) -> Pa
             if not r.done:
                 continue
             g = load_genotype(r.path)
-            mj = evaluate_in_mujoco([lpcsg.phenotype(g.tree)], g.cfg)
-            here, there = float(g.recorded_fitness), float(mj["fitness"][0])
+            mj = evaluate_in_mujoco([lpcsg.phenotype(g.tree)], g.cfg, ensemble=True)
+            here = float(g.recorded_fitness)
+            there = float(mj.get("ensemble_fitness", mj["fitness"])[0])
             ratio = here / there if there > 0 else math.inf
             label = f"{cs.condition.name}/{r.name}" if cs.condition.name else r.name
             rows.append([label, f"{here:.2f}", f"{there:.2f}", f"{ratio:.2f}"])

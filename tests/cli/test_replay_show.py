@@ -154,3 +154,11 @@ def test_replay_beside_mujoco(tmp_path, tiny_config):
     # fitness 100 = twice the body length (1.5 m) in the trial (20 steps of 50 ms here)
     assert rep["mujoco_fitness"] == pytest.approx(100 * rep["mujoco_speed_m_s"] * 1.0 / 3.0)
     assert rep["mujoco_speed_m_s"] > 0 and "this engine's fitness is" in r.output
+    assert "mujoco_ensemble_fitness" not in rep  # the run scored one trial a genotype
+    # scored as the mean of perturbed replicas: MuJoCo runs the same replicas
+    r = runner.invoke(app, ["replay", str(run), "--no-gif", "--mujoco", "--out",
+                            str(tmp_path / "ens"), "--set", "fitness_replicas=3"])
+    assert r.exit_code == 0, r.output
+    ens = json.loads((tmp_path / "ens" / "replay.json").read_text())
+    assert ens["mujoco_ensemble_fitness"] >= 0 and ens["ensemble_fitness"] is not None
+    assert "mujoco ens." in r.output and "the same 3 trials in MuJoCo" in r.output

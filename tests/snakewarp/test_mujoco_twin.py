@@ -149,6 +149,25 @@ def test_simulate_mujoco_splits_the_population_over_threads_bit_for_bit() -> Non
                                                   threads=4), one[1:2])
 
 
+def test_a_replicated_run_is_checked_in_mujoco_over_its_own_perturbations() -> None:
+    from snakewarp.config import EvolveConfig
+    from snakewarp.evaluate import SnakeEvaluator
+    from snakewarp.fitness import fitness
+    from snakewarp.mujoco_twin import evaluate_in_mujoco
+
+    cfg = EvolveConfig(snake=SnakeConfig(n_steps=6), fitness_replicas=3)
+    phens = ["(sin (+ (* 6 time) segment_id)) ; 0.2", "0.5 ; (sin (* 9 time))"]
+    one = evaluate_in_mujoco(phens, cfg)
+    ens = evaluate_in_mujoco(phens, cfg, ensemble=True)
+    assert "ensemble_fitness" not in one
+    np.testing.assert_array_equal(ens["fitness"], one["fitness"])  # replica 0 is the table
+    np.testing.assert_array_equal(ens["heading_deg"], one["heading_deg"])
+    trials = SnakeEvaluator.from_config(cfg).trials(phens)
+    f = fitness(simulate_mujoco(trials, cfg.snake, timestep=1e-4), cfg.snake, cfg.fitness)
+    np.testing.assert_allclose(ens["ensemble_fitness"], f.reshape(2, 3).mean(axis=1))
+    assert not np.allclose(ens["ensemble_fitness"], ens["fitness"])  # the noise moves them
+
+
 def test_evolved_gaits_cross_check_reads_every_run_under_a_directory(tmp_path) -> None:
     """``vs_mujoco.py --runs``: every best-of-run under an experiment, with its own robot."""
     from bench.vs_mujoco import evolved_gaits, run
