@@ -126,6 +126,8 @@ HOST_SNAKES_PER_CORE = 4
 #: 132 SMs). Checked on an H100 with 16 host cores after the solver needed fewer sweeps
 #: (docs/results/h100-2026-12-13): 0.44 s for 200 snakes, 103 ms per snake-trial a core (4
 #: again), 4,000 snakes in 2.27 s (1.38); with 1.38 the hybrid took the same 1.34 s for 2,000.
+#: Again for the default fast_math build (H200, docs/results/h200-2026-12-13c): measured 4.89 and
+#: 1.52, and the kept 4 and 1.5 were as fast or faster at 200, 2,000 and 4,000 snakes.
 GPU_CORES_PER_SM = 1.5
 
 
