@@ -6,8 +6,9 @@
 
 Fitness = 100 * displacement / (2 * body_length), as in the paper. Each reference gait of
 ``snakewarp.gaits.REFERENCE_GAITS`` is run as an ensemble of ``replicas`` copies
-(``snakewarp.gaits.perturbed_copies``: copy 0 exact, the others perturbed by 1 mrad): some gaits are chaotic (a 0.1 mrad change moves their end point by
-tens of percent), so a single run says nothing about convergence; the ensemble mean does.
+(``snakewarp.gaits.perturbed_copies``: copy 0 exact, the others perturbed by 1 mrad): some gaits
+are chaotic (a 0.1 mrad change moves their end point by tens of percent), so a single run says
+nothing about convergence; the ensemble mean does.
 Prints a Markdown table: mean fitness +- standard error per substep count, and the relative change
 of the mean when the substeps double. The default substep count is the smallest N for which every
 gait's mean changes by < 5 % from N to 2N, or by less than two standard errors for chaotic gaits.

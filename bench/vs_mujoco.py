@@ -351,6 +351,7 @@ def run(
     com_half = (simulate_mujoco(tables, snake, timestep=0.5 * timestep, options=options)
                 if spread else None)
     t3 = time.perf_counter()
+
     def per_gait(coms: np.ndarray) -> tuple[list[Motion], list[float]]:
         out = [ensemble_motion(c, snake.trial_s)
                for c in np.asarray(coms).reshape(len(names), copies, *coms.shape[1:])]
