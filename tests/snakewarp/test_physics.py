@@ -479,6 +479,25 @@ def test_gp_exploit_phenotypes_gain_no_energy_and_do_not_travel():
     assert np.all(rest < REST_M_S), rest
 
 
+#: the best-of-run gait of an LMS run of the Fig. 5 experiment (an earlier solver scored it
+#: 108.7): a chirped coil with every vertical axis driven past its limit
+COIL_BLOWUP_PHENOTYPE = (
+    "(sin (+ (cos (* (cos time) (nop segment_id))) (+ (* 1.5708 0.8) 1.5708))) ; (+ (* (cos (* "
+    "(cos time) (nop segment_id))) (+ (* 1.5708 0.8) (+ 1.5708 1.5708))) (* (* (sqrt time) (/ "
+    "1.5708 segment_id)) (sin segment_id)))")
+
+
+@pytest.mark.xfail(strict=True, reason="known failure (physics README, 'Not done'): at 20 "
+                   "substeps a limit row activated from an unsettled prediction pulls a joint "
+                   "0.63 rad in one substep (2.6e5 J, 724 m/s); 10 and 40 substeps stay calm")
+def test_the_coil_that_blew_up_stays_calm():
+    from snakewarp.controller import angle_table
+
+    snake = SnakeConfig()
+    r = simulate(angle_table([COIL_BLOWUP_PHENOTYPE], snake), snake)
+    assert r.max_speed_m_s[0] < 10.0 and r.energy_j[0].max() < r.energy_j[0, 0] + EXTRA_ENERGY_J
+
+
 def _constant_limit_poses(snake: SnakeConfig, rng: np.random.Generator, n: int) -> np.ndarray:
     """n constant tables [n, steps, joints, 2], each joint axis at -limit, 0 or +limit; every
     other table has all vertical axes at one limit (curled down into the ground or up over
