@@ -65,6 +65,9 @@ KIND_MOTOR = wp.constant(0.0)  # actuated axis: equality row towards the servo t
 KIND_FREE = wp.constant(1.0)  # dead axis within its limits: no row
 KIND_FORCE = wp.constant(2.0)  # saturated motor: fixed lambda = +-tau_max h^2
 KIND_LIMIT = wp.constant(3.0)  # axis at its hard limit: equality row at the limit
+#: a limit row that pulls its joint towards the limit from further than this fraction of the
+#: limit (0.2 rad, 79 rad/s at 2.5 ms, where the servos drive at most 31) lets go
+LIMIT_PULL_MAX = wp.constant(0.25)
 COMPLIANCE = wp.constant(1.0e-3)
 ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
 #: phases of a substep (and the control-step diagnostics) that
@@ -568,6 +571,14 @@ def clamp_angle(a: float, lim: float) -> float:
 
 
 @wp.func
+def servo_target(ang0: float, desired: float, gain: float, h: float, limit: float) -> float:
+    """The ODE-style servo's angle at the end of a substep of h (rad): from ``ang0`` (at its
+    start) at the joint speed gain * (desired - ang0), the desired angle and the result
+    clamped to +-limit."""
+    return wp.clamp(ang0 + gain * (clamp_angle(desired, limit) - ang0) * h, -limit, limit)
+
+
+@wp.func
 def box_contact(c: wp.vec3, r: float, lo: wp.vec3, hi: wp.vec3) -> wp.vec4:
     """Sphere (centre c, radius r) against an AABB: (normal out of the box, penetration);
     penetration <= 0 means no contact."""
@@ -920,10 +931,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         ang0 = joint_angles(qps[s, a], qps[s, b])
                         sat = j_sat[s, j]
                         for k in range(2):
-                            desired = clamp_angle(angles[s, step, j, k], limit)
-                            target = wp.clamp(ang0[k] + gain * (desired - ang0[k]) * h, -limit,
-                                              limit)
-                            c[4 + k] = ang[k] - target
+                            c[4 + k] = ang[k] - servo_target(ang0[k], angles[s, step, j, k],
+                                                             gain, h, limit)
                             if sat[k] != 0.0 and sub > 0:
                                 # saturated in the last substep of this control step: start
                                 # from full torque (not after the desired angle has changed:
@@ -1170,6 +1179,23 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                                         fix[row] = 0.0
                                         c[row] = ang[k] - wp.sign(pred) * limit
                                         changed = 1
+                                elif (lam[row] * (ang[k] - c[row]) > 0.0
+                                      and wp.abs(c[row]) > LIMIT_PULL_MAX * limit):
+                                    # a limit row may only push the joint back from its limit
+                                    # (at ang - c). One that pulls it there from afar was set
+                                    # by an unsettled solve's prediction and would jerk the
+                                    # joint into the limit in one substep (0.63 rad once, the
+                                    # chain then blew up: physics README, "Not done"): it lets
+                                    # go, to the servo (a dead axis: free)
+                                    changed = 1
+                                    mask[row] = 0.0
+                                    kind[k] = KIND_FREE
+                                    if dead[j] == 0:
+                                        ang0 = joint_angles(qps[s, j], qps[s, j + 1])
+                                        c[row] = ang[k] - servo_target(
+                                            ang0[k], angles[s, step, j, k], gain, h, limit)
+                                        mask[row] = 1.0
+                                        kind[k] = KIND_MOTOR
                             if changed != 0:
                                 j_kind[s, j] = kind
                                 j_mask[s, j] = mask

@@ -487,10 +487,10 @@ COIL_BLOWUP_PHENOTYPE = (
     "1.5708 segment_id)) (sin segment_id)))")
 
 
-@pytest.mark.xfail(strict=True, reason="known failure (physics README, 'Not done'): at 20 "
-                   "substeps a limit row activated from an unsettled prediction pulls a joint "
-                   "0.63 rad in one substep (2.6e5 J, 724 m/s); 10 and 40 substeps stay calm")
 def test_the_coil_that_blew_up_stays_calm():
+    """At 20 substeps an unsettled solve once predicted this coil's joint 8 to pass its
+    vertical limit; the limit row then pulled the joint 0.63 rad in one substep and the chain
+    blew up (2.6e5 J, 724 m/s). A limit row that pulls from afar now lets go."""
     from snakewarp.controller import angle_table
 
     snake = SnakeConfig()
