@@ -754,6 +754,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
         j_ang: wp.array2d(dtype=wp.vec2),
         j_kind: wp.array2d(dtype=wp.vec2),
         j_sat: wp.array2d(dtype=wp.vec2),  # sign of a motor saturated in the last substep, or 0
+        j_servo: wp.array2d(dtype=wp.vec2),  # the servos' targets of this substep (rad)
         # scratch contacts [pop, n_seg * CONTACTS_PER_SEGMENT]
         c_a: wp.array2d(dtype=int),
         c_b: wp.array2d(dtype=int),
@@ -930,9 +931,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         # ODE-style motor: joint speed gain*(desired - angle at substep start)
                         ang0 = joint_angles(qps[s, a], qps[s, b])
                         sat = j_sat[s, j]
+                        target = wp.vec2()
                         for k in range(2):
-                            c[4 + k] = ang[k] - servo_target(ang0[k], angles[s, step, j, k],
-                                                             gain, h, limit)
+                            target[k] = servo_target(ang0[k], angles[s, step, j, k], gain, h,
+                                                     limit)
+                            c[4 + k] = ang[k] - target[k]
                             if sat[k] != 0.0 and sub > 0:
                                 # saturated in the last substep of this control step: start
                                 # from full torque (not after the desired angle has changed:
@@ -943,6 +946,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                             else:
                                 mask[4 + k] = 1.0
                                 kind[k] = KIND_MOTOR
+                        j_servo[s, j] = target
                     else:
                         for k in range(2):
                             if wp.abs(ang[k]) > limit:
@@ -1191,9 +1195,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                                     mask[row] = 0.0
                                     kind[k] = KIND_FREE
                                     if dead[j] == 0:
-                                        ang0 = joint_angles(qps[s, j], qps[s, j + 1])
-                                        c[row] = ang[k] - servo_target(
-                                            ang0[k], angles[s, step, j, k], gain, h, limit)
+                                        c[row] = ang[k] - j_servo[s, j][k]
                                         mask[row] = 1.0
                                         kind[k] = KIND_MOTOR
                             if changed != 0:
