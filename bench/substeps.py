@@ -63,27 +63,27 @@ def main() -> None:
         base = SnakeConfig(n_steps=args.steps)
         tables = np.stack([REFERENCE_GAITS[n](base) for n in names])
     tables = perturbed_copies(tables, args.replicas)
+
+    def mean_sem(com: np.ndarray, snake: SnakeConfig) -> tuple[np.ndarray, np.ndarray]:
+        """Each gait's mean fitness over its copies and the mean's standard error, [gaits]."""
+        f = fitness(com, snake).reshape(len(names), args.replicas)
+        return f.mean(axis=1), f.std(axis=1, ddof=1) / np.sqrt(args.replicas)
+
     means, sems, secs = {}, {}, {}
     for n in args.substeps:
         snake = base.model_copy(update={"substeps": n})
         t0 = time.perf_counter()
-        f = fitness(simulate(tables, snake, device=args.device).com, snake)
+        means[n], sems[n] = mean_sem(simulate(tables, snake, device=args.device).com, snake)
         secs[n] = time.perf_counter() - t0
-        f = f.reshape(len(names), args.replicas)
-        means[n] = f.mean(axis=1)
-        sems[n] = f.std(axis=1, ddof=1) / np.sqrt(args.replicas)
     mj_cells = {}
     if args.mujoco:
         from snakewarp.mujoco_twin import simulate_mujoco
 
         for ts in args.mujoco:
             t0 = time.perf_counter()
-            f = fitness(simulate_mujoco(tables, base, timestep=ts), base)
-            f = f.reshape(len(names), args.replicas)
+            m, e = mean_sem(simulate_mujoco(tables, base, timestep=ts), base)
             mj_cells[f"MuJoCo {ts * 1e3:g} ms"] = (
-                [f"{m:.1f} ± {e:.1f}" for m, e in
-                 zip(f.mean(axis=1), f.std(axis=1, ddof=1) / np.sqrt(args.replicas))],
-                time.perf_counter() - t0)
+                [f"{a:.1f} ± {b:.1f}" for a, b in zip(m, e)], time.perf_counter() - t0)
     subs = args.substeps
     print(
         "| gait | "

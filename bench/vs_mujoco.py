@@ -340,9 +340,9 @@ def run(
     would measure the response to jitter, not a gait). Returns rows and wall seconds."""
     from snakewarp.physics import simulate
 
-    exact = np.repeat(~np.asarray(tables).any(axis=(1, 2, 3)), copies)
-    tables = np.where(exact[:, None, None, None], np.repeat(tables, copies, axis=0),
-                      perturbed_copies(tables, copies))
+    still = np.repeat(~np.asarray(tables).any(axis=(1, 2, 3)), copies)
+    tables = perturbed_copies(tables, copies)
+    tables[still] = 0.0
     t0 = time.perf_counter()
     rollout = simulate(tables, snake, device=device)
     t1 = time.perf_counter()
