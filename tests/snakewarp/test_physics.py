@@ -479,23 +479,37 @@ def test_gp_exploit_phenotypes_gain_no_energy_and_do_not_travel():
     assert np.all(rest < REST_M_S), rest
 
 
+#: Tables that blew up the solver before its limit rule (c26bdf0) at 20 substeps. The first is
 #: the best-of-run gait of an LMS run of the Fig. 5 experiment (an earlier solver scored it
-#: 108.7): a chirped coil with every vertical axis driven past its limit
-COIL_BLOWUP_PHENOTYPE = (
-    "(sin (+ (cos (* (cos time) (nop segment_id))) (+ (* 1.5708 0.8) 1.5708))) ; (+ (* (cos (* "
-    "(cos time) (nop segment_id))) (+ (* 1.5708 0.8) (+ 1.5708 1.5708))) (* (* (sqrt time) (/ "
-    "1.5708 segment_id)) (sin segment_id)))")
+#: 108.7): a chirped coil with every vertical axis driven past its limit. The other two were
+#: evolved against the physics by ``bench/adversary.py --harm energy`` (seeds 0 and 3): 1.0e6 J,
+#: 1,091 m/s and 5.0e5 J, 831 m/s.
+BLOWUP_PHENOTYPES = {
+    "fig5 coil": (
+        "(sin (+ (cos (* (cos time) (nop segment_id))) (+ (* 1.5708 0.8) 1.5708))) ; (+ (* (cos "
+        "(* (cos time) (nop segment_id))) (+ (* 1.5708 0.8) (+ 1.5708 1.5708))) (* (* (sqrt "
+        "time) (/ 1.5708 segment_id)) (sin segment_id)))"),
+    "adversary 0": (
+        "(* (/ (* 0.2 segment_id) (- time 1.5708)) (/ (/ 2.0 time) (/ (/ 2.0 time) segment_id)))"
+        " ; (- time 1.5708)"),
+    "adversary 3": (
+        "(* (sin (/ (* (sin time) time) 1.5708)) (nop time)) ; (/ (* (sin (nop (- 0.0 time))) "
+        "(sqrt (- (* (sin (nop (sin time))) time) (sqr 1.5708)))) 1.5708)"),
+}
 
 
-def test_the_coil_that_blew_up_stays_calm():
-    """At 20 substeps an unsettled solve once predicted this coil's joint 8 to pass its
+def test_the_tables_that_blew_up_stay_calm():
+    """At 20 substeps an unsettled solve once predicted the coil's joint 8 to pass its
     vertical limit; the limit row then pulled the joint 0.63 rad in one substep and the chain
-    blew up (2.6e5 J, 724 m/s). A limit row that pulls from afar now lets go."""
+    blew up (2.6e5 J, 724 m/s). A limit row that pulls from afar now lets go, and neither the
+    coil nor the two tables evolved to break the solver before the rule gain energy."""
     from snakewarp.controller import angle_table
 
     snake = SnakeConfig()
-    r = simulate(angle_table([COIL_BLOWUP_PHENOTYPE], snake), snake)
-    assert r.max_speed_m_s[0] < 10.0 and r.energy_j[0].max() < r.energy_j[0, 0] + EXTRA_ENERGY_J
+    r = simulate(angle_table(list(BLOWUP_PHENOTYPES.values()), snake), snake)
+    gained = r.energy_j.max(axis=1) - r.energy_j[:, 0]
+    assert np.all(r.max_speed_m_s < 10.0) and np.all(gained < EXTRA_ENERGY_J), (
+        dict(zip(BLOWUP_PHENOTYPES, zip(r.max_speed_m_s, gained))))
 
 
 def _constant_limit_poses(snake: SnakeConfig, rng: np.random.Generator, n: int) -> np.ndarray:
