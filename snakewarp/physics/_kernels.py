@@ -615,6 +615,42 @@ def box_contact(c: wp.vec3, r: float, lo: wp.vec3, hi: wp.vec3) -> wp.vec4:
 
 
 @wp.func
+def state_worst(
+    xs: wp.array2d(dtype=wp.vec3),
+    vs: wp.array2d(dtype=wp.vec3),
+    qs: wp.array2d(dtype=wp.quat),
+    s: int,
+    n_seg: int,
+    radius: float,
+    limit: float,
+    box_lo: wp.array(dtype=wp.vec3),
+    box_hi: wp.array(dtype=wp.vec3),
+    n_boxes: int,
+    worst: wp.vec3,
+) -> wp.vec3:
+    """``worst`` (deepest overlap m, largest joint angle past its limit rad, fastest sphere
+    m/s) raised to snake ``s``'s present state; overlaps with the ground, the boxes and the
+    segments not adjacent."""
+    pen = worst[0]
+    excess = worst[1]
+    speed = worst[2]
+    for i in range(n_seg):
+        x = xs[s, i]
+        speed = wp.max(speed, wp.length(vs[s, i]))
+        pen = wp.max(pen, radius - x[2])
+        for k in range(n_boxes):
+            bc = box_contact(x, radius, box_lo[k], box_hi[k])
+            pen = wp.max(pen, bc[3])
+        for k in range(i + 3, n_seg):
+            pen = wp.max(pen, 2.0 * radius - wp.length(x - xs[s, k]))
+    for j in range(n_seg - 1):
+        ang = joint_angles(qs[s, j], qs[s, j + 1])
+        excess = wp.max(excess, wp.abs(ang[0]) - limit)
+        excess = wp.max(excess, wp.abs(ang[1]) - limit)
+    return wp.vec3(pen, excess, speed)
+
+
+@wp.func
 def end_steps(lane: int, lanes: int, split: int, total: int) -> wp.vec2i:
     """Steps [first, end) of a two-ended recursion of ``total`` steps that ``lane`` takes: all of
     them with one thread per snake; else lane 0 the first ``split`` (the head side), lane 1 the
@@ -667,7 +703,8 @@ def tick(prof: wp.array2d(dtype=wp.int64), s: int, lane: int, phase: int, since:
 
 
 @functools.cache
-def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) -> wp.Kernel:
+def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
+                    audit: bool = False) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -688,12 +725,17 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
     ``fast_math``: a module of its own compiled with Warp's ``fast_math`` option (NVRTC's
     approximate division, square root and transcendentals, denormals flushed; CPU builds are
     precise either way), for ``SnakeConfig.fast_math``.
+    ``audit``: a variant that raises ``max_pen``, ``max_excess`` and ``max_speed`` to the state
+    at the end of every substep, not only at the control-step samples (``simulate(...,
+    audit=True)``; lane 0 alone, after the velocity pass's barrier).
     """
     coop = lanes > 1
-    suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "")
+    suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "") + (
+        "_audit" if audit else "")
 
     @wp.kernel(name=f"simulate_snakes_{lanes}{suffix}",
-               module="unique" if coop or profile or fast_math else None, enable_backward=False)
+               module="unique" if coop or profile or fast_math or audit else None,
+               enable_backward=False)
     def simulate_snakes(
         angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
         dead: wp.array(dtype=int),  # [joints] 1 = actuators dead (limp)
@@ -800,9 +842,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
             vs[s, i] = wp.vec3(0.0)
             ws[s, i] = wp.vec3(0.0)
 
-        pen_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-        excess_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-        speed_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+        diag = wp.vec3(0.0)  # deepest overlap, joint excess, fastest sphere (state_worst)
         torque_worst = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
         n_servo = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
         servo_over = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
@@ -829,21 +869,12 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                         + 0.5 * inertia * wp.dot(w, w)
                         + mass * gravity * x[2]
                     )
-                    speed_worst = wp.max(speed_worst, wp.length(v))
-                    pen_worst = wp.max(pen_worst, radius - x[2])
-                    for k in range(n_boxes):
-                        bc = box_contact(x, radius, box_lo[k], box_hi[k])
-                        pen_worst = wp.max(pen_worst, bc[3])
-                    for k in range(i + 3, n_seg):
-                        pen_worst = wp.max(pen_worst, two_r - wp.length(x - xs[s, k]))
                     if record_segments != 0:
                         segs[s, step, i] = x
                 com[s, step] = csum / float(n_seg)
                 energy[s, step] = e_sum
-                for j in range(n_joints):
-                    ang = joint_angles(qs[s, j], qs[s, j + 1])
-                    excess_worst = wp.max(excess_worst, wp.abs(ang[0]) - limit)
-                    excess_worst = wp.max(excess_worst, wp.abs(ang[1]) - limit)
+                diag = state_worst(xs, vs, qs, s, n_seg, radius, limit, box_lo, box_hi, n_boxes,
+                                   diag)
             if step == n_steps:
                 break
             if wp.static(coop):
@@ -1360,6 +1391,12 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):
                     t_mark = tick(prof, s, lane, PH_VELOCITY_PASS, t_mark)
+                if wp.static(audit):  # the diagnostics at every substep's end, not only the samples
+                    if lane == 0:
+                        diag = state_worst(xs, vs, qs, s, n_seg, radius, limit, box_lo, box_hi,
+                                           n_boxes, diag)
+                    if wp.static(coop):  # the other lanes' next prediction moves the bodies
+                        snake_sync(wp.static(lanes))
 
         # servo statistics were gathered on every lane; the rest on lane 0
         if wp.static(coop):
@@ -1372,9 +1409,9 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False) 
                     n_servo += st[1]
                     servo_over += st[2]
         if lane == 0:
-            max_pen[s] = pen_worst
-            max_excess[s] = excess_worst
-            max_speed[s] = speed_worst
+            max_pen[s] = diag[0]
+            max_excess[s] = diag[1]
+            max_speed[s] = diag[2]
             torque[s, 0] = torque_worst
             torque[s, 1] = servo_over / wp.max(n_servo, 1.0)
 

@@ -39,7 +39,8 @@ class Rollout:
     segments: float32 [pop, steps+1, n_segments, 3] sphere centres (m), or None unless recorded.
     energy_j: float32 [pop, steps+1] kinetic + gravitational potential energy (J).
     max_penetration_m: float32 [pop] deepest overlap with ground, boxes or own segments seen
-        at the control-step samples (m).
+        at the control-step samples (m); audited (``simulate(..., audit=True)``), at the end of
+        every substep.
     max_joint_excess_rad: float32 [pop] worst |joint angle| beyond the limit (rad), same samples.
     max_speed_m_s: float32 [pop] fastest sphere centre at the samples (m/s).
     max_torque_ratio: float32 [pop] worst servo impulse of any substep over its limit
@@ -230,6 +231,7 @@ def simulate(
     block_dim: int | None = None,
     lanes: int | None = None,
     profile: bool = False,
+    audit: bool = False,
 ) -> Rollout:
     """Simulate a population of snakes for ``steps = angles.shape[1]`` control steps.
 
@@ -253,6 +255,10 @@ def simulate(
     profile: run the kernel's profiling variant, which fills ``Rollout.phase_cycles``,
         ``Rollout.solver_sweeps`` and ``Rollout.substep_sweeps`` (a benchmark aid,
         bench/phases.py; 8 bytes a snake-substep more memory; the other results are the same).
+    audit: run the kernel's auditing variant, whose ``max_penetration_m``,
+        ``max_joint_excess_rad`` and ``max_speed_m_s`` are the worst at the end of any substep
+        instead of at the control-step samples (the tests' check; the other results are the
+        same).
     Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
     """
     snake = SnakeConfig() if snake is None else snake
@@ -286,7 +292,7 @@ def simulate(
 
     def run(part: np.ndarray, on: str, n_threads: int | None) -> Rollout:
         return _launch(part, snake, dead, box_pad, n_boxes, on, record == "segments",
-                       float(drop_height_m), n_threads, block_dim, lanes, profile)
+                       float(drop_height_m), n_threads, block_dim, lanes, profile, audit)
 
     check_device(device)
     parts = device.split("+")
@@ -334,7 +340,8 @@ def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Roll
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
             n_boxes: int, device: str, rec: bool, drop_height_m: float, threads: int | None,
-            block_dim: int | None, lanes: int | None, profile: bool = False) -> Rollout:
+            block_dim: int | None, lanes: int | None, profile: bool = False,
+            audit: bool = False) -> Rollout:
     """One launch of the whole of ``a`` on one Warp device (CPU: split over host threads)."""
     pop, steps = int(a.shape[0]), int(a.shape[1])
     dev = wp.get_device(device)
@@ -351,7 +358,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         lanes, block_dim = cuda_launch(pop, dev.sm_count, lanes)
     else:
         lanes = lanes or 1
-    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu)
+    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit)
     _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
     cap = n * CONTACTS_PER_SEGMENT

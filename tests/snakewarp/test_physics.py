@@ -100,6 +100,7 @@ def test_chain_dropped_onto_a_box_rests_on_its_top():
         record="segments",
         dead_joints=tuple(range(snake.n_joints)),
         drop_height_m=0.2,
+        audit=True,
     )
     np.testing.assert_allclose(r.segments[0, -1, :, 2], top + snake.radius_m, atol=1e-3)
     assert r.max_penetration_m[0] < PENETRATION_TOL_M
@@ -116,7 +117,7 @@ def test_nothing_penetrates_beyond_tolerance_in_motion(scene_name):
         ]
     )
     scene = Scene.by_name(scene_name, snake, seed=0)
-    r = simulate(tab, snake, scene=scene)
+    r = simulate(tab, snake, scene=scene, audit=True)  # the worst of every substep
     assert np.all(r.max_penetration_m < PENETRATION_TOL_M), r.max_penetration_m
 
 
@@ -124,7 +125,7 @@ def test_coiling_snake_does_not_pass_through_itself():
     snake = SnakeConfig(n_steps=30)
     tab = np.zeros((1, 30, snake.n_joints, 2), np.float32)
     tab[..., 0] = snake.joint_limit_rad  # 14 x 45 degrees: the chain must overlap itself
-    r = simulate(tab, snake, record="segments")
+    r = simulate(tab, snake, record="segments", audit=True)
     seg = r.segments[0, -1]
     d = np.linalg.norm(seg[:, None] - seg[None], axis=-1)
     i, k = np.triu_indices(snake.n_segments, 3)
@@ -135,12 +136,13 @@ def test_coiling_snake_does_not_pass_through_itself():
 def test_joint_angles_stay_within_limits():
     snake = SnakeConfig(n_steps=40)
     ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
-    r = simulate(ref, snake)
+    r = simulate(ref, snake, audit=True)  # the worst of every substep
     assert r.max_joint_excess_rad.max() < GAIT_LIMIT_TOL_RAD
     rng = np.random.default_rng(1)
-    r = simulate(_extreme_tables(snake, rng, 16), snake)
+    r = simulate(_extreme_tables(snake, rng, 16), snake, audit=True)
     assert r.max_joint_excess_rad.max() < JOINT_LIMIT_TOL_RAD
-    limp = simulate(ref[:2], snake, dead_joints=tuple(range(snake.n_joints)), drop_height_m=0.5)
+    limp = simulate(ref[:2], snake, dead_joints=tuple(range(snake.n_joints)), drop_height_m=0.5,
+                    audit=True)
     assert limp.max_joint_excess_rad.max() < JOINT_LIMIT_TOL_RAD
 
 
@@ -211,7 +213,7 @@ def test_mirror_gait_gives_mirror_motion():
 def test_no_nan_or_runaway_for_random_and_extreme_tables():
     snake = SnakeConfig(n_steps=30)
     rng = np.random.default_rng(2)
-    r = simulate(_extreme_tables(snake, rng, 1024), snake)
+    r = simulate(_extreme_tables(snake, rng, 1024), snake, audit=True)  # worst of every substep
     assert np.isfinite(r.com).all() and np.isfinite(r.energy_j).all()
     assert r.max_speed_m_s.max() < 10.0  # a 1.5 m robot with 2 N m servos
     assert r.energy_j.max() < 100.0
@@ -226,7 +228,7 @@ def test_bang_bang_at_the_control_rate_does_not_run_away():
     snake = SnakeConfig(n_steps=30)
     tab = np.concatenate([_extreme_tables(snake, np.random.default_rng(seed), 1024)[2::4]
                           for seed in (2, 3)])
-    r = simulate(tab, snake)
+    r = simulate(tab, snake, audit=True)
     assert r.max_speed_m_s.max() < 10.0
     assert r.energy_j.max() < 100.0
 
@@ -234,9 +236,30 @@ def test_bang_bang_at_the_control_rate_does_not_run_away():
 def test_extreme_tables_in_obstacle_scene_stay_finite():
     snake = SnakeConfig(n_steps=30)
     rng = np.random.default_rng(3)
-    r = simulate(_extreme_tables(snake, rng, 64), snake, scene=Scene.pile(snake, 0))
+    r = simulate(_extreme_tables(snake, rng, 64), snake, scene=Scene.pile(snake, 0), audit=True)
     assert np.isfinite(r.com).all()
     assert r.max_speed_m_s.max() < 10.0
+
+
+def test_the_audit_checks_every_substep_and_changes_nothing_else(monkeypatch):
+    """``audit=True`` takes the diagnostics at the end of every substep: the same trajectories
+    bit for bit, and worsts at least those of the control-step samples, worse for some of
+    these extreme tables (between two samples); 4 lanes a snake audit the same."""
+    import warp as wp
+
+    snake = SnakeConfig(n_steps=20)
+    tab = _extreme_tables(snake, np.random.default_rng(4), 16)
+    a, b = simulate(tab, snake), simulate(tab, snake, audit=True)
+    for f in ("com", "energy_j", "max_torque_ratio", "over_torque_share"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    diagnostics = ("max_penetration_m", "max_joint_excess_rad", "max_speed_m_s")
+    for f in diagnostics:
+        assert np.all(getattr(b, f) >= getattr(a, f)), f
+        assert np.any(getattr(b, f) > getattr(a, f)), f
+    monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
+    shared = simulate(tab[:4], snake, audit=True, lanes=4)
+    for f in ("com", *diagnostics):
+        np.testing.assert_array_equal(getattr(shared, f), getattr(b, f)[:4], err_msg=f)
 
 
 def test_same_inputs_give_bit_identical_output_on_any_thread_split():
