@@ -12,11 +12,14 @@ physics README, "Not done"), a table no blind sample had found. This bench turns
 GP (lpcsg's engine, Table 1, LMS variant, grammars/snake.bnf) on the physics: the fitness of
 a genotype is the harm its trial does, not its speed:
 
-- ``speed``: the fastest sphere (m/s, at the control-step samples);
+- ``speed``: the fastest sphere (m/s);
 - ``energy``: the largest kinetic + gravitational energy (J) after the first ``--skip-s``
   seconds (default 1), where every trial's desired angles jump from the straight pose;
 - ``overlap``: the deepest overlap with the ground, a box or another segment (mm);
 - ``excess``: the largest joint angle beyond its limit (mrad).
+
+Speed, overlap and excess are the worst at the end of any substep (``simulate(...,
+audit=True)``, 4 % more time on the flat ground), the energy at the control-step samples.
 
 A non-finite trial scores 1e9. ``--seed-runs DIR`` puts the best genotype of every run
 directory under DIR (``*/best.xml``, e.g. an experiment's evolved gaits) into each run's
@@ -111,7 +114,7 @@ def main(argv=None) -> int:
     cfg = cfgs[0]
     skip = round(args.skip_s / cfg.snake.dt_control_s)
     evaluator = HarmEvaluator(args.harm, skip, cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness,
-                              cfg.damage, cfg.device)
+                              cfg.damage, cfg.device, audit=True)
     grammar_text = (ROOT / "grammars" / "snake.bnf").read_text()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(args.out) if args.out else Path(tmp)

@@ -35,7 +35,8 @@ class SnakeEvaluator:
 
     def __init__(self, snake: SnakeConfig, scene: str | Scene = "flat", scene_seed: int = 0,
                  fitness_kind: str = "any", damage: int = 0, device: str = "cpu",
-                 replicas: int = 1, noise_rad: float = 1e-3, resample: bool = False):
+                 replicas: int = 1, noise_rad: float = 1e-3, resample: bool = False,
+                 audit: bool = False):
         self.snake = snake
         self.scene = scene if isinstance(scene, Scene) else Scene.by_name(scene, snake, scene_seed)
         self.fitness_kind = fitness_kind
@@ -46,6 +47,8 @@ class SnakeEvaluator:
         self.noise_rad = noise_rad
         #: perturbations drawn anew for each generation (``EvolveConfig.fitness_resample``)
         self.resample = resample
+        #: diagnostics at every substep (``simulate(..., audit=True)``) instead of the samples
+        self.audit = audit
         #: trials scored 0 because the simulation became implausible (see ``plausible``)
         self.implausible = 0
 
@@ -65,7 +68,7 @@ class SnakeEvaluator:
     def _simulate(self, angles: np.ndarray, record: str = "com") -> Rollout:
         """One launch of angle tables [trials, steps, joints, 2] in this evaluator's setting."""
         return simulate(angles, snake=self.snake, scene=self.scene, device=self.device,
-                        record=record, dead_joints=self.dead_joints)
+                        record=record, dead_joints=self.dead_joints, audit=self.audit)
 
     def perturbations(self, generation: int = 0) -> np.ndarray:
         """float32 [replicas, steps, joints, 2] added to each genotype's desired angles (rad):
