@@ -7,8 +7,10 @@ The tests' extreme tables (``_extreme_tables`` of tests/snakewarp/test_physics.p
 bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of ``--steps``
 control steps, ``--tables`` of them per seed, then ``--full`` of them as whole trials (seed 0), on
 the flat ground. Prints per set whether every output is finite, the fastest sphere (m/s), the
-largest energy (J), the deepest overlap (mm) and the largest share of servo-substeps over their
-torque limit, beside the bounds the tests use (10 m/s, 100 J). Exits 1 if a set breaks them.
+largest energy (J), the deepest overlap (mm), the largest joint excess (mrad) and the largest
+share of servo-substeps over their torque limit, beside the bounds the tests use (10 m/s,
+100 J). Speed, overlap and excess are the worst at the end of any substep (``simulate(...,
+audit=True)``), the energy at the control-step samples. Exits 1 if a set breaks them.
 """
 
 from __future__ import annotations
@@ -50,20 +52,22 @@ def main(argv=None) -> int:
     print(f"# {args.device}{', precise GPU build' if args.precise else ''}: extreme tables "
           f"(bounds {MAX_SPEED_M_S:g} m/s, {MAX_ENERGY_J:g} J)")
     print("| set | tables | finite | fastest m/s | most J | deepest overlap mm "
-          "| servo-substeps over the limit, worst snake | s |")
-    print("|---|---|---|---|---|---|---|---|")
+          "| joint excess mrad | servo-substeps over the limit, worst snake | s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     bad = 0
     for name, snake, seed, n in sets:
         tables = _extreme_tables(snake, np.random.default_rng(seed), n)
         t0 = time.perf_counter()
-        r = simulate(tables, snake, device=args.device)
+        r = simulate(tables, snake, device=args.device, audit=True)
         secs = time.perf_counter() - t0
         finite = all(np.isfinite(np.asarray(v)).all() for v in (
-            r.com, r.energy_j, r.max_speed_m_s, r.max_penetration_m, r.max_torque_ratio))
+            r.com, r.energy_j, r.max_speed_m_s, r.max_penetration_m, r.max_joint_excess_rad,
+            r.max_torque_ratio))
         speed, energy = float(r.max_speed_m_s.max()), float(r.energy_j.max())
         bad += not (finite and speed < MAX_SPEED_M_S and energy < MAX_ENERGY_J)
         print(f"| {name} | {n} | {'yes' if finite else 'NO'} | {speed:.1f} | {energy:.1f} "
               f"| {1e3 * float(r.max_penetration_m.max()):.1f} "
+              f"| {1e3 * float(r.max_joint_excess_rad.max()):.1f} "
               f"| {100 * float(r.over_torque_share.max()):.3f} % | {secs:.1f} |")
     print("all within the bounds" if not bad else f"{bad} set(s) beyond the bounds")
     return 1 if bad else 0
