@@ -65,6 +65,9 @@ KIND_MOTOR = wp.constant(0.0)  # actuated axis: equality row towards the servo t
 KIND_FREE = wp.constant(1.0)  # dead axis within its limits: no row
 KIND_FORCE = wp.constant(2.0)  # saturated motor: fixed lambda = +-tau_max h^2
 KIND_LIMIT = wp.constant(3.0)  # axis at its hard limit: equality row at the limit
+#: ``j_sat`` of an axis whose limit row let go in this substep (between the substep's set-up,
+#: which reads the last substep's saturation signs, and its end, which writes them anew)
+LET_GO = wp.constant(2.0)
 #: a limit row that pulls its joint towards the limit from further than this fraction of the
 #: limit (0.2 rad, 79 rad/s at 2.5 ms, where the servos drive at most 31) lets go
 LIMIT_PULL_MAX = wp.constant(0.25)
@@ -1208,14 +1211,15 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     changed = 1
                                 elif kind[k] != KIND_LIMIT:
                                     pred = ang[k] + dc[k]
-                                    if wp.abs(pred) > limit:
+                                    if wp.abs(pred) > limit and j_sat[s, j][k] != LET_GO:
                                         kind[k] = KIND_LIMIT
                                         mask[row] = 1.0
                                         fix[row] = 0.0
                                         c[row] = ang[k] - wp.sign(pred) * limit
                                         changed = 1
                                 elif (lam[row] * (ang[k] - c[row]) > 0.0
-                                      and wp.abs(c[row]) > LIMIT_PULL_MAX * limit):
+                                      and c[row] * (ang[k] - c[row])
+                                      < -LIMIT_PULL_MAX * limit * limit):
                                     # a limit row may only push the joint back from its limit
                                     # (at ang - c). One that pulls it there from afar was set
                                     # by an unsettled solve's prediction and would jerk the
@@ -1225,6 +1229,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     changed = 1
                                     mask[row] = 0.0
                                     kind[k] = KIND_FREE
+                                    # and is not a limit row again in this substep (it would
+                                    # turn back and forth until the sweeps run out)
+                                    let_go = j_sat[s, j]
+                                    let_go[k] = LET_GO
+                                    j_sat[s, j] = let_go
                                     if dead[j] == 0:
                                         c[row] = ang[k] - j_servo[s, j][k]
                                         mask[row] = 1.0
