@@ -15,6 +15,11 @@
 #                                    # _baseline/, if there is one), phases and the warps'
 #                                    # waiting, robustness and CPU agreement, lanes of both
 #                                    # builds (issue #3's open targets; ~6 min)
+#   bash bench/device_run.sh ab      # throughput of this tree and of the one in _baseline/ in
+#                                    # turn, ROUNDS (3) rounds at 200 and 2,000, one at 20,000
+#   bash bench/device_run.sh check   # the audited robustness tables, CPU/CUDA agreement, lanes'
+#                                    # bit-identity, throughput beside MuJoCo Warp at 2,000
+#   bash bench/device_run.sh ab+check  # both, most important first (~7 min)
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -84,6 +89,45 @@ targets() {  # the open speed targets, the default build then the precise one
   step lanes python3 bench/lanes.py --pops 200 1056 4000 --lanes 1 4 8 16
   step lanes_precise python3 bench/lanes.py --pops 200 1056 --lanes 1 8 16 --precise
 }
+compile_all() {  # the kernels ab and check load, each in a process of its own, all at once
+  local load="import sys, numpy as np; from snakewarp.physics import simulate; \
+a = np.zeros((8, 1, 14, 2), np.float32); d, l, *audit = sys.argv[1:]; \
+simulate(a, device=d, lanes=int(l), **({'audit': True} if audit else {}))"
+  local t0=$SECONDS pids=()
+  for v in "cuda:0 16" "cuda:0 8" "cuda:0 4" "cuda:0 1" "cuda:0 8 audit" "cpu 1"; do
+    python3 -c "$load" $v >>"$OUT/log.txt" 2>&1 & pids+=($!)
+  done
+  if [ -d _baseline ]; then
+    for v in "cuda:0 16" "cuda:0 8" "cuda:0 1"; do
+      (cd _baseline && PYTHONPATH=/tmp/site:$PWD python3 -c "$load" $v >>"$OUT/log.txt" 2>&1) &
+      pids+=($!)
+    done
+  fi
+  wait "${pids[@]}"
+  echo "== compile_all: ${#pids[@]} kernels in $((SECONDS - t0)) s" >>"$OUT/log.txt"
+}
+ab() {  # alternating rounds, so that a drifting clock does not favour either tree
+  for r in $(seq "${ROUNDS:-3}"); do
+    (cd _baseline && export PYTHONPATH=/tmp/site:$PWD && step "ab_base_r$r" \
+      python3 bench/throughput.py --devices cuda:0 --pops 200 2000 --mujoco-max-pop 0)
+    step "ab_head_r$r" python3 bench/throughput.py --devices cuda:0 --pops 200 2000 \
+      --mujoco-max-pop 0
+  done
+}
+ab_largest() {
+  (cd _baseline && export PYTHONPATH=/tmp/site:$PWD && step ab_base_20000 \
+    python3 bench/throughput.py --devices cuda:0 --pops 20000 --mujoco-max-pop 0)
+  step ab_head_20000 python3 bench/throughput.py --devices cuda:0 --pops 20000 --mujoco-max-pop 0
+}
+check() {  # what a kernel change must not break on the GPU
+  step robustness python3 bench/robustness.py --device cuda:0
+  step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+  step lanes python3 bench/lanes.py --pops 200 1056 --lanes 1 4 8 16
+}
+beside_mujoco_warp() {
+  step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 \
+    --mujoco-max-pop 2000
+}
 case "${1:-all}" in
   all) speed; scale ;;
   speed) speed ;;
@@ -91,5 +135,8 @@ case "${1:-all}" in
   lanes) lanes ;;
   fig5) fig5 ;;
   targets) targets ;;
+  ab) compile_all; ab; ab_largest ;;
+  check) compile_all; check; beside_mujoco_warp ;;
+  ab+check) compile_all; ab; check; ab_largest; beside_mujoco_warp ;;
 esac
 cat "$OUT/log.txt"
