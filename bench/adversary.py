@@ -25,8 +25,9 @@ A non-finite trial scores 1e9. ``--seed-runs DIR`` puts the best genotype of eve
 directory under DIR (``*/best.xml``, e.g. an experiment's evolved gaits) into each run's
 initial population. ``--runs`` independent runs advance together, one simulator
 launch a generation. Prints each run's worst genotype with all four measures of its trial,
-beside the bounds of the tests (10 m/s, 100 J, 5 mm, 100 mrad; ``MAX_PLAUSIBLE_SPEED_M_S``, 20 m/s,
-scores a trial 0 in evolution), and exits 1 if one breaks them. ``--out`` keeps the run
+beside the bounds of the tests (``snakewarp.physics.tolerances``: 10 m/s, 100 J, 5 mm,
+100 mrad; ``MAX_PLAUSIBLE_SPEED_M_S``, 20 m/s, scores a trial 0 in evolution), and exits 1 if
+one breaks them. ``--out`` keeps the run
 directories (each run's best genotype is its worst trial: ``DIR/run-K/best.xml``).
 """
 
@@ -46,12 +47,12 @@ import numpy as np  # noqa: E402
 import lpcsg  # noqa: E402
 from snakewarp.config import EvolveConfig, merge  # noqa: E402
 from snakewarp.evaluate import SnakeEvaluator  # noqa: E402
-from snakewarp.physics import Rollout  # noqa: E402
+from snakewarp.physics import Rollout, tolerances  # noqa: E402
 from snakewarp.runner import evaluator_key, run_until_done, start_run  # noqa: E402
 
-#: the tests' bounds (tests/snakewarp/test_physics.py, extreme tables): a 1.5 m robot with
-#: 2 N m servos
-BOUNDS = {"speed": 10.0, "energy": 100.0, "overlap": 5.0, "excess": 100.0}
+#: the tests' bounds (``snakewarp.physics.tolerances``) in the harms' units
+BOUNDS = {"speed": tolerances.MAX_SPEED_M_S, "energy": tolerances.MAX_ENERGY_J,
+          "overlap": 1e3 * tolerances.PENETRATION_M, "excess": 1e3 * tolerances.JOINT_EXCESS_RAD}
 #: the score of a trial whose output is not finite
 NON_FINITE = 1e9
 
@@ -150,7 +151,8 @@ def main(argv=None) -> int:
         print(f"| {k} | {m['speed']:.2f} | {m['energy']:.1f} | {m['overlap']:.2f} "
               f"| {m['excess']:.1f} | `{short}` |")
     print(f"bounds: {BOUNDS['speed']:g} m/s, {BOUNDS['energy']:g} J, {BOUNDS['overlap']:g} mm, "
-          f"{BOUNDS['excess']:g} mrad: " + ("all runs within them" if not bad else f"{bad} run(s) beyond them"))
+          f"{BOUNDS['excess']:g} mrad: "
+          + ("all runs within them" if not bad else f"{bad} run(s) beyond them"))
     return 1 if bad else 0
 
 

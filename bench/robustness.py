@@ -8,9 +8,10 @@ bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of 
 control steps, ``--tables`` of them per seed, then ``--full`` of them as whole trials (seed 0), on
 the flat ground. Prints per set whether every output is finite, the fastest sphere (m/s), the
 largest energy (J), the deepest overlap (mm), the largest joint excess (mrad) and the largest
-share of servo-substeps over their torque limit, beside the bounds the tests use (10 m/s,
-100 J). Speed, overlap and excess are the worst at the end of any substep (``simulate(...,
-audit=True)``), the energy at the control-step samples. Exits 1 if a set breaks them.
+share of servo-substeps over their torque limit, beside the tests' bounds
+(``snakewarp.physics.tolerances``: 10 m/s, 100 J, 5 mm, 100 mrad). Speed, overlap and excess
+are the worst at the end of any substep (``simulate(..., audit=True)``), the energy at the
+control-step samples. Exits 1 if a set breaks a bound, and names the bound.
 """
 
 from __future__ import annotations
@@ -26,12 +27,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "snakewarp")]
 
 from bench.throughput import add_precise_option  # noqa: E402
-from snakewarp.physics import simulate  # noqa: E402
+from snakewarp.physics import simulate, tolerances  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
 
-#: the tests' bounds: a 1.5 m robot with 2 N m servos
-MAX_SPEED_M_S = 10.0
-MAX_ENERGY_J = 100.0
+#: the tests' bounds on a set's worst trial: (name, unit, scale from SI, bound in that unit)
+BOUNDS = (("speed", "m/s", 1.0, tolerances.MAX_SPEED_M_S),
+          ("energy", "J", 1.0, tolerances.MAX_ENERGY_J),
+          ("overlap", "mm", 1e3, 1e3 * tolerances.PENETRATION_M),
+          ("excess", "mrad", 1e3, 1e3 * tolerances.JOINT_EXCESS_RAD))
 
 
 def main(argv=None) -> int:
@@ -50,10 +53,10 @@ def main(argv=None) -> int:
     if args.full:
         sets.append(("seed 0, full trials", SnakeConfig(fast_math=not args.precise), 0, args.full))
     print(f"# {args.device}{', precise GPU build' if args.precise else ''}: extreme tables "
-          f"(bounds {MAX_SPEED_M_S:g} m/s, {MAX_ENERGY_J:g} J)")
+          "(bounds " + ", ".join(f"{b:g} {u}" for _, u, _, b in BOUNDS) + ")")
     print("| set | tables | finite | fastest m/s | most J | deepest overlap mm "
-          "| joint excess mrad | servo-substeps over the limit, worst snake | s |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| joint excess mrad | servo-substeps over the limit, worst snake | beyond | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     bad = 0
     for name, snake, seed, n in sets:
         tables = _extreme_tables(snake, np.random.default_rng(seed), n)
@@ -63,12 +66,14 @@ def main(argv=None) -> int:
         finite = all(np.isfinite(np.asarray(v)).all() for v in (
             r.com, r.energy_j, r.max_speed_m_s, r.max_penetration_m, r.max_joint_excess_rad,
             r.max_torque_ratio))
-        speed, energy = float(r.max_speed_m_s.max()), float(r.energy_j.max())
-        bad += not (finite and speed < MAX_SPEED_M_S and energy < MAX_ENERGY_J)
-        print(f"| {name} | {n} | {'yes' if finite else 'NO'} | {speed:.1f} | {energy:.1f} "
-              f"| {1e3 * float(r.max_penetration_m.max()):.1f} "
-              f"| {1e3 * float(r.max_joint_excess_rad.max()):.1f} "
-              f"| {100 * float(r.over_torque_share.max()):.3f} % | {secs:.1f} |")
+        values = (r.max_speed_m_s, r.energy_j, r.max_penetration_m, r.max_joint_excess_rad)
+        worst = {h: scale * float(np.max(v)) for (h, _, scale, _), v in zip(BOUNDS, values)}
+        beyond = [h for h, _, _, bound in BOUNDS if not worst[h] < bound]
+        bad += not finite or bool(beyond)
+        print(f"| {name} | {n} | {'yes' if finite else 'NO'} | {worst['speed']:.1f} "
+              f"| {worst['energy']:.1f} | {worst['overlap']:.2f} | {worst['excess']:.1f} "
+              f"| {100 * float(r.over_torque_share.max()):.3f} % "
+              f"| {', '.join(beyond) or '-'} | {secs:.1f} |")
     print("all within the bounds" if not bad else f"{bad} set(s) beyond the bounds")
     return 1 if bad else 0
 

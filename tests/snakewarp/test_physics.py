@@ -1,7 +1,7 @@
 """Evidence that the Warp sphere-chain physics is right (issue 3), on the CPU backend.
 
 Trials are short (20-60 control steps) where the property allows it; tolerances are the ones
-stated in snakewarp/physics/README.md.
+stated in snakewarp/physics/README.md (snakewarp/physics/tolerances.py).
 """
 
 from __future__ import annotations
@@ -14,12 +14,15 @@ import pytest
 from snakewarp import gaits
 from snakewarp.fitness import fitness
 from snakewarp.physics import simulate
+from snakewarp.physics.tolerances import (
+    GAIT_JOINT_EXCESS_RAD,
+    JOINT_EXCESS_RAD,
+    MAX_ENERGY_J,
+    MAX_SPEED_M_S,
+    PENETRATION_M,
+)
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
-
-PENETRATION_TOL_M = 0.005  # 10% of the sphere radius
-JOINT_LIMIT_TOL_RAD = 0.1  # under bang-bang tables; reference gaits stay within 0.02
-GAIT_LIMIT_TOL_RAD = 0.02
 
 
 def _extreme_tables(snake: SnakeConfig, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -103,7 +106,7 @@ def test_chain_dropped_onto_a_box_rests_on_its_top():
         audit=True,
     )
     np.testing.assert_allclose(r.segments[0, -1, :, 2], top + snake.radius_m, atol=1e-3)
-    assert r.max_penetration_m[0] < PENETRATION_TOL_M
+    assert r.max_penetration_m[0] < PENETRATION_M
 
 
 @pytest.mark.parametrize("scene_name", ["flat", "challenging", "pen", "pile", "tunnel"])
@@ -118,7 +121,7 @@ def test_nothing_penetrates_beyond_tolerance_in_motion(scene_name):
     )
     scene = Scene.by_name(scene_name, snake, seed=0)
     r = simulate(tab, snake, scene=scene, audit=True)  # the worst of every substep
-    assert np.all(r.max_penetration_m < PENETRATION_TOL_M), r.max_penetration_m
+    assert np.all(r.max_penetration_m < PENETRATION_M), r.max_penetration_m
 
 
 def test_coiling_snake_does_not_pass_through_itself():
@@ -129,21 +132,21 @@ def test_coiling_snake_does_not_pass_through_itself():
     seg = r.segments[0, -1]
     d = np.linalg.norm(seg[:, None] - seg[None], axis=-1)
     i, k = np.triu_indices(snake.n_segments, 3)
-    assert d[i, k].min() > 2 * snake.radius_m - PENETRATION_TOL_M
-    assert r.max_penetration_m[0] < PENETRATION_TOL_M
+    assert d[i, k].min() > 2 * snake.radius_m - PENETRATION_M
+    assert r.max_penetration_m[0] < PENETRATION_M
 
 
 def test_joint_angles_stay_within_limits():
     snake = SnakeConfig(n_steps=40)
     ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
     r = simulate(ref, snake, audit=True)  # the worst of every substep
-    assert r.max_joint_excess_rad.max() < GAIT_LIMIT_TOL_RAD
+    assert r.max_joint_excess_rad.max() < GAIT_JOINT_EXCESS_RAD
     rng = np.random.default_rng(1)
     r = simulate(_extreme_tables(snake, rng, 16), snake, audit=True)
-    assert r.max_joint_excess_rad.max() < JOINT_LIMIT_TOL_RAD
+    assert r.max_joint_excess_rad.max() < JOINT_EXCESS_RAD
     limp = simulate(ref[:2], snake, dead_joints=tuple(range(snake.n_joints)), drop_height_m=0.5,
                     audit=True)
-    assert limp.max_joint_excess_rad.max() < JOINT_LIMIT_TOL_RAD
+    assert limp.max_joint_excess_rad.max() < JOINT_EXCESS_RAD
 
 
 def test_servos_keep_to_their_torque_limit_and_the_solve_settles():
@@ -215,9 +218,9 @@ def test_no_nan_or_runaway_for_random_and_extreme_tables():
     rng = np.random.default_rng(2)
     r = simulate(_extreme_tables(snake, rng, 1024), snake, audit=True)  # worst of every substep
     assert np.isfinite(r.com).all() and np.isfinite(r.energy_j).all()
-    assert r.max_speed_m_s.max() < 10.0  # a 1.5 m robot with 2 N m servos
-    assert r.energy_j.max() < 100.0
-    assert r.max_penetration_m.max() < PENETRATION_TOL_M
+    assert r.max_speed_m_s.max() < MAX_SPEED_M_S
+    assert r.energy_j.max() < MAX_ENERGY_J
+    assert r.max_penetration_m.max() < PENETRATION_M
 
 
 def test_bang_bang_at_the_control_rate_does_not_run_away():
@@ -229,8 +232,8 @@ def test_bang_bang_at_the_control_rate_does_not_run_away():
     tab = np.concatenate([_extreme_tables(snake, np.random.default_rng(seed), 1024)[2::4]
                           for seed in (2, 3)])
     r = simulate(tab, snake, audit=True)
-    assert r.max_speed_m_s.max() < 10.0
-    assert r.energy_j.max() < 100.0
+    assert r.max_speed_m_s.max() < MAX_SPEED_M_S
+    assert r.energy_j.max() < MAX_ENERGY_J
 
 
 def test_extreme_tables_in_obstacle_scene_stay_finite():
@@ -238,7 +241,7 @@ def test_extreme_tables_in_obstacle_scene_stay_finite():
     rng = np.random.default_rng(3)
     r = simulate(_extreme_tables(snake, rng, 64), snake, scene=Scene.pile(snake, 0), audit=True)
     assert np.isfinite(r.com).all()
-    assert r.max_speed_m_s.max() < 10.0
+    assert r.max_speed_m_s.max() < MAX_SPEED_M_S
 
 
 def test_the_audit_checks_every_substep_and_changes_nothing_else(monkeypatch):
@@ -497,7 +500,7 @@ def test_gp_exploit_phenotypes_gain_no_energy_and_do_not_travel():
     e0 = r.energy_j[:, 0]
     assert np.all(r.energy_j.max(axis=1) < e0 + EXTRA_ENERGY_J), r.energy_j.max(axis=1)
     assert np.all(_fitness(r, snake) < EXPLOIT_FITNESS), _fitness(r, snake)
-    assert np.all(r.max_speed_m_s < 10.0)
+    assert np.all(r.max_speed_m_s < MAX_SPEED_M_S)
     rest = _last_second_speed(r, snake)[[1, 3, 4]]
     assert np.all(rest < REST_M_S), rest
 
@@ -531,7 +534,7 @@ def test_the_tables_that_blew_up_stay_calm():
     snake = SnakeConfig()
     r = simulate(angle_table(list(BLOWUP_PHENOTYPES.values()), snake), snake)
     gained = r.energy_j.max(axis=1) - r.energy_j[:, 0]
-    assert np.all(r.max_speed_m_s < 10.0) and np.all(gained < EXTRA_ENERGY_J), (
+    assert np.all(r.max_speed_m_s < MAX_SPEED_M_S) and np.all(gained < EXTRA_ENERGY_J), (
         dict(zip(BLOWUP_PHENOTYPES, zip(r.max_speed_m_s, gained))))
 
 
@@ -593,7 +596,7 @@ def test_constant_poses_at_the_limits_come_to_rest(scene_name):
     assert _fitness(r, snake).max() < EXPLOIT_FITNESS
     speed = _last_second_speed(r, snake)
     assert np.mean(speed >= REST_M_S) <= 0.02 and speed.max() < 3 * REST_M_S, speed.max()
-    assert r.max_penetration_m.max() < PENETRATION_TOL_M
+    assert r.max_penetration_m.max() < PENETRATION_M
 
 
 def test_population_too_large_for_memory_is_refused_with_the_largest_that_fits():
