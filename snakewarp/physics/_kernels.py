@@ -24,17 +24,20 @@ simulation with extended position based dynamics", with the joint projection don
    check that lets contacts go leaves the servo rows for the next one; a check clamps only the
    servos at least halfway from their limit to the worst one);
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
-   joint limits) are pushed apart, equal and opposite, and recorded;
+   joint limits) are pushed apart, equal and opposite, and recorded; then a sphere that ends
+   up deeper than ``GROUND_CATCH`` radii in the ground (driven there within the substep, after
+   the contact pass) is lifted back to that depth and recorded as a contact;
 5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
    normal force of the push-out plus the joints' push) and restitution, removing only the
    separation speed that the push-outs themselves created.
 
 No position correction acts on one body alone after the joint solve except the momentum-
-conserving self-contact push: an earlier version held both bodies of a self contact in space
-(an external anchor for the servos) and put sticking contact points back after the joints
-(breaking the joints, which the next substep repaired with velocity). Constant desired poses
-curled into the ground or into the chain itself then gained up to 700 J and slid across the
-floor (README, "Energy").
+conserving self-contact push and the ground catch, which acts only on what one substep drove
+more than 2.5 mm deep (no reference gait; 14 % of extreme bang-bang tables). An earlier version
+held both bodies of a self contact in space (an external anchor for the servos) and put
+sticking contact points back after the joints (breaking the joints, which the next substep
+repaired with velocity). Constant desired poses curled into the ground or into the chain
+itself then gained up to 700 J and slid across the floor (README, "Energy").
 
 Frames: segment ``i`` starts at ``x = ((n-1)/2 - i) * 2r`` with identity orientation, so the chain
 axis is body-local +x (towards the head), local z is vertical and local y is horizontal.
@@ -71,6 +74,10 @@ LET_GO = wp.constant(2.0)
 #: a limit row that pulls its joint towards the limit from further than this fraction of the
 #: limit (0.2 rad, 79 rad/s at 2.5 ms, where the servos drive at most 31) lets go
 LIMIT_PULL_MAX = wp.constant(0.25)
+#: deepest a sphere may end a substep in the ground, as a fraction of its radius: 2.5 mm for the
+#: default robot, half the stated tolerance (``tolerances.PENETRATION_M``; the reference gaits
+#: reach 0.94 mm, extreme tables reached 5.07 without it)
+GROUND_CATCH = wp.constant(0.05)
 COMPLIANCE = wp.constant(1.0e-3)
 ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
 #: phases of a substep (and the control-step diagnostics) that
@@ -1320,6 +1327,19 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 nc += 1
                                 xs[s, i] = xa + n * (0.5 * pen)
                                 xs[s, k] = xb - n * (0.5 * pen)
+                    # ground catch: a sphere the joints or the self contacts drove deeper than
+                    # GROUND_CATCH radii into the ground in this substep (not, or no longer, held
+                    # by a ground contact) is lifted back to that depth, as a contact (friction
+                    # and the restitution cap in the velocity pass); the next contact pass does
+                    # the rest
+                    for i in range(n_seg):
+                        pen = radius * (1.0 - GROUND_CATCH) - xs[s, i][2]
+                        if pen > 0.0 and nc < cap:
+                            vn = vs[s, i][2] + wp.cross(ws[s, i], ez * (-radius))[2]
+                            record_contact(c_a, c_b, c_n, c_lam, c_pen, c_vn, s, nc, i, -1, ez,
+                                           pen * mass, pen, vn)
+                            nc += 1
+                            xs[s, i] = xs[s, i] + ez * pen
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):

@@ -124,6 +124,31 @@ def test_nothing_penetrates_beyond_tolerance_in_motion(scene_name):
     assert np.all(r.max_penetration_m < PENETRATION_M), r.max_penetration_m
 
 
+#: Gaits evolved by ``bench/adversary.py --harm overlap`` (55a4f52, runs 1 and 2): the joints
+#: drove a sphere 6.02 and 5.64 mm into the ground within one substep
+DEEP_PHENOTYPES = (
+    "(/ (sin (/ (sin time) (sin (sin (nop 1.5708))))) (sin 0.5)) ; (/ (sin time) (sin (sin 0.5)))",
+    "(- time time) ; (+ (sin (nop (+ time time))) (nop (cos (+ time time))))",
+)
+
+
+def test_no_sphere_ends_a_substep_deeper_in_the_ground_than_the_catch():
+    """A sphere the joint solve drives into the ground within a substep, after that substep's
+    contact pass, is lifted back to the ground catch's depth (2.5 mm) before the velocities:
+    without it two evolved gaits and one extreme table ended a substep 5.1-6.0 mm deep."""
+    from snakewarp.controller import angle_table
+    from snakewarp.physics._kernels import GROUND_CATCH
+
+    snake = SnakeConfig()
+    catch = snake.radius_m * GROUND_CATCH
+    r = simulate(angle_table(list(DEEP_PHENOTYPES), snake), snake, audit=True)
+    short = SnakeConfig(n_steps=30)
+    table = _extreme_tables(short, np.random.default_rng(10), 1024)[609:610]
+    t = simulate(table, short, audit=True)
+    depth = np.concatenate([r.max_penetration_m, t.max_penetration_m])
+    assert np.all(depth < catch + 1e-6) and np.all(depth > 0.9 * catch), depth
+
+
 def test_coiling_snake_does_not_pass_through_itself():
     snake = SnakeConfig(n_steps=30)
     tab = np.zeros((1, 30, snake.n_joints, 2), np.float32)
