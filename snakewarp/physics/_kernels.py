@@ -1330,16 +1330,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     # ground catch: a sphere the joints or the self contacts drove deeper than
                     # GROUND_CATCH radii into the ground in this substep (not, or no longer, held
                     # by a ground contact) is lifted back to that depth, as a contact (friction
-                    # and the restitution cap in the velocity pass); the next contact pass does
-                    # the rest
+                    # and the restitution cap in the velocity pass; its offer of a held slot is
+                    # void, the slots serve the joint solve); the next contact pass does the rest
                     for i in range(n_seg):
                         pen = radius * (1.0 - GROUND_CATCH) - xs[s, i][2]
                         if pen > 0.0 and nc < cap:
-                            vn = vs[s, i][2] + wp.cross(ws[s, i], ez * (-radius))[2]
-                            record_contact(c_a, c_b, c_n, c_lam, c_pen, c_vn, s, nc, i, -1, ez,
-                                           pen * mass, pen, vn)
+                            static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
+                                           c_pen, c_vn, s, i, nc, ez, pen, radius, mass)
                             nc += 1
-                            xs[s, i] = xs[s, i] + ez * pen
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):
