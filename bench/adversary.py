@@ -57,6 +57,12 @@ BOUNDS = {"speed": tolerances.MAX_SPEED_M_S, "energy": tolerances.MAX_ENERGY_J,
 NON_FINITE = 1e9
 
 
+def bounds_text() -> str:
+    """The bounds with their units, for a table's heading."""
+    return (f"{BOUNDS['speed']:g} m/s, {BOUNDS['energy']:g} J, {BOUNDS['overlap']:g} mm, "
+            f"{BOUNDS['excess']:g} mrad")
+
+
 def harms(roll: Rollout, skip_steps: int = 0) -> dict[str, np.ndarray]:
     """Each harm measure float64 [pop] of simulated trials (units as in the module doc; the
     energy's peak after the first ``skip_steps`` control steps, or at the last sample of a
@@ -150,8 +156,7 @@ def main(argv=None) -> int:
         short = phen if len(phen) <= 120 else phen[:117] + "..."
         print(f"| {k} | {m['speed']:.2f} | {m['energy']:.1f} | {m['overlap']:.2f} "
               f"| {m['excess']:.1f} | `{short}` |")
-    print(f"bounds: {BOUNDS['speed']:g} m/s, {BOUNDS['energy']:g} J, {BOUNDS['overlap']:g} mm, "
-          f"{BOUNDS['excess']:g} mrad: "
+    print(f"bounds: {bounds_text()}: "
           + ("all runs within them" if not bad else f"{bad} run(s) beyond them"))
     return 1 if bad else 0
 

@@ -26,15 +26,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "snakewarp")]
 
+from bench.adversary import BOUNDS, bounds_text, harms  # noqa: E402
 from bench.throughput import add_precise_option  # noqa: E402
-from snakewarp.physics import simulate, tolerances  # noqa: E402
+from snakewarp.physics import simulate  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
-
-#: the tests' bounds on a set's worst trial: (name, unit, scale from SI, bound in that unit)
-BOUNDS = (("speed", "m/s", 1.0, tolerances.MAX_SPEED_M_S),
-          ("energy", "J", 1.0, tolerances.MAX_ENERGY_J),
-          ("overlap", "mm", 1e3, 1e3 * tolerances.PENETRATION_M),
-          ("excess", "mrad", 1e3, 1e3 * tolerances.JOINT_EXCESS_RAD))
 
 
 def main(argv=None) -> int:
@@ -53,7 +48,7 @@ def main(argv=None) -> int:
     if args.full:
         sets.append(("seed 0, full trials", SnakeConfig(fast_math=not args.precise), 0, args.full))
     print(f"# {args.device}{', precise GPU build' if args.precise else ''}: extreme tables "
-          "(bounds " + ", ".join(f"{b:g} {u}" for _, u, _, b in BOUNDS) + ")")
+          f"(bounds {bounds_text()})")
     print("| set | tables | finite | fastest m/s | most J | deepest overlap mm "
           "| joint excess mrad | servo-substeps over the limit, worst snake | beyond | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -66,9 +61,8 @@ def main(argv=None) -> int:
         finite = all(np.isfinite(np.asarray(v)).all() for v in (
             r.com, r.energy_j, r.max_speed_m_s, r.max_penetration_m, r.max_joint_excess_rad,
             r.max_torque_ratio))
-        values = (r.max_speed_m_s, r.energy_j, r.max_penetration_m, r.max_joint_excess_rad)
-        worst = {h: scale * float(np.max(v)) for (h, _, scale, _), v in zip(BOUNDS, values)}
-        beyond = [h for h, _, _, bound in BOUNDS if not worst[h] < bound]
+        worst = {h: float(v.max()) for h, v in harms(r).items()}
+        beyond = [h for h, bound in BOUNDS.items() if not worst[h] < bound]
         bad += not finite or bool(beyond)
         print(f"| {name} | {n} | {'yes' if finite else 'NO'} | {worst['speed']:.1f} "
               f"| {worst['energy']:.1f} | {worst['overlap']:.2f} | {worst['excess']:.1f} "

@@ -16,8 +16,7 @@ def test_robustness_bench_passes_on_the_cpu_and_names_a_broken_bound(capsys, mon
     args = ["--seeds", "10", "--tables", "8", "--steps", "5", "--full", "0"]
     assert rb.main(args) == 0
     assert "all within the bounds" in capsys.readouterr().out
-    monkeypatch.setattr(rb, "BOUNDS", tuple(
-        (h, u, scale, 1e-6 if h == "overlap" else bound) for h, u, scale, bound in rb.BOUNDS))
+    monkeypatch.setattr(rb, "BOUNDS", {**rb.BOUNDS, "overlap": 1e-6})
     assert rb.main(args) == 1
     out = capsys.readouterr().out
     assert "| overlap |" in out and "1 set(s) beyond the bounds" in out
