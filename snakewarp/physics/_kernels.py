@@ -625,6 +625,24 @@ def box_contact(c: wp.vec3, r: float, lo: wp.vec3, hi: wp.vec3) -> wp.vec4:
 
 
 @wp.func
+def chain_bounds(xs: wp.array2d(dtype=wp.vec3), s: int, n_seg: int, radius: float):
+    """(lo, hi): the corners of an axis-aligned box around snake ``s``'s spheres (m)."""
+    lo = wp.vec3(1.0e30)
+    hi = wp.vec3(-1.0e30)
+    for i in range(n_seg):
+        lo = wp.min(lo, xs[s, i])
+        hi = wp.max(hi, xs[s, i])
+    return lo - wp.vec3(radius), hi + wp.vec3(radius)
+
+
+@wp.func
+def boxes_apart(blo: wp.vec3, bhi: wp.vec3, lo: wp.vec3, hi: wp.vec3) -> bool:
+    """Whether the axis-aligned boxes (blo, bhi) and (lo, hi) are disjoint."""
+    return (blo[0] > hi[0] or blo[1] > hi[1] or blo[2] > hi[2]
+            or bhi[0] < lo[0] or bhi[1] < lo[1] or bhi[2] < lo[2])
+
+
+@wp.func
 def state_worst(
     xs: wp.array2d(dtype=wp.vec3),
     vs: wp.array2d(dtype=wp.vec3),
@@ -648,11 +666,16 @@ def state_worst(
         x = xs[s, i]
         speed = wp.max(speed, wp.length(vs[s, i]))
         pen = wp.max(pen, radius - x[2])
-        for k in range(n_boxes):
-            bc = box_contact(x, radius, box_lo[k], box_hi[k])
-            pen = wp.max(pen, bc[3])
         for k in range(i + 3, n_seg):
             pen = wp.max(pen, 2.0 * radius - wp.length(x - xs[s, k]))
+    lo, hi = chain_bounds(xs, s, n_seg, radius)
+    for k in range(n_boxes):  # a box apart from the chain's bounds touches no sphere
+        blo = box_lo[k]
+        bhi = box_hi[k]
+        if boxes_apart(blo, bhi, lo, hi):
+            continue
+        for i in range(n_seg):
+            pen = wp.max(pen, box_contact(xs[s, i], radius, blo, bhi)[3])
     for j in range(n_seg - 1):
         ang = joint_angles(qs[s, j], qs[s, j + 1])
         excess = wp.max(excess, wp.abs(ang[0]) - limit)
@@ -913,13 +936,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 # would make the contact an external anchor, through which the servos pushed the
                 # snake along (energy from nowhere).
                 if lane == 0:
-                    lo = wp.vec3(1.0e30)
-                    hi = wp.vec3(-1.0e30)
-                    for i in range(n_seg):
-                        lo = wp.min(lo, xs[s, i])
-                        hi = wp.max(hi, xs[s, i])
-                    lo = lo - wp.vec3(radius)
-                    hi = hi + wp.vec3(radius)
+                    lo, hi = chain_bounds(xs, s, n_seg, radius)
                     nc = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                     for i in range(2 * n_seg):
                         b_f[s, i] = 0.0
@@ -934,9 +951,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     for k in range(n_boxes):
                         blo = box_lo[k]
                         bhi = box_hi[k]
-                        if blo[0] > hi[0] or blo[1] > hi[1] or blo[2] > hi[2]:
-                            continue
-                        if bhi[0] < lo[0] or bhi[1] < lo[1] or bhi[2] < lo[2]:
+                        if boxes_apart(blo, bhi, lo, hi):
                             continue
                         for i in range(n_seg):
                             x = xs[s, i]
