@@ -68,11 +68,9 @@ KIND_MOTOR = wp.constant(0.0)  # actuated axis: equality row towards the servo t
 KIND_FREE = wp.constant(1.0)  # dead axis within its limits: no row
 KIND_FORCE = wp.constant(2.0)  # saturated motor: fixed lambda = +-tau_max h^2
 KIND_LIMIT = wp.constant(3.0)  # axis at its hard limit: equality row at the limit
-#: ``j_sat`` of an axis whose limit row let go in this substep (between the substep's set-up,
-#: which reads the last substep's saturation signs, and its end, which writes them anew)
-LET_GO = wp.constant(2.0)
-#: a limit row that pulls its joint towards the limit from further than this fraction of the
-#: limit (0.2 rad, 79 rad/s at 2.5 ms, where the servos drive at most 31) lets go
+#: a limit row that pulls its joint towards the limit from further inside than this fraction
+#: of the limit (0.2 rad, 79 rad/s at 2.5 ms, where the servos drive at most 31) holds the
+#: joint where it is instead
 LIMIT_PULL_MAX = wp.constant(0.25)
 #: deepest a sphere may end a substep in the ground, as a fraction of its radius: 2.5 mm for the
 #: default robot, half the stated tolerance (``tolerances.PENETRATION_M``; the reference gaits
@@ -829,7 +827,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         j_ang: wp.array2d(dtype=wp.vec2),
         j_kind: wp.array2d(dtype=wp.vec2),
         j_sat: wp.array2d(dtype=wp.vec2),  # sign of a motor saturated in the last substep, or 0
-        j_servo: wp.array2d(dtype=wp.vec2),  # the servos' targets of this substep (rad)
         # scratch contacts [pop, n_seg * CONTACTS_PER_SEGMENT]
         c_a: wp.array2d(dtype=int),
         c_b: wp.array2d(dtype=int),
@@ -1002,7 +999,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             else:
                                 mask[4 + k] = 1.0
                                 kind[k] = KIND_MOTOR
-                        j_servo[s, j] = target
                     else:
                         for k in range(2):
                             if wp.abs(ang[k]) > limit:
@@ -1233,7 +1229,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     changed = 1
                                 elif kind[k] != KIND_LIMIT:
                                     pred = ang[k] + dc[k]
-                                    if wp.abs(pred) > limit and j_sat[s, j][k] != LET_GO:
+                                    if wp.abs(pred) > limit:
                                         kind[k] = KIND_LIMIT
                                         mask[row] = 1.0
                                         fix[row] = 0.0
@@ -1242,24 +1238,16 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 elif (lam[row] * (ang[k] - c[row]) > 0.0
                                       and c[row] * (ang[k] - c[row])
                                       < -LIMIT_PULL_MAX * limit * limit):
-                                    # a limit row may only push the joint back from its limit
-                                    # (at ang - c). One that pulls it there from afar was set
-                                    # by an unsettled solve's prediction and would jerk the
-                                    # joint into the limit in one substep (0.63 rad once, the
-                                    # chain then blew up: physics README, "Not done"): it lets
-                                    # go, to the servo (a dead axis: free)
+                                    # a limit row that pulls its joint to the limit from
+                                    # far inside was set by an unsettled solve's prediction and
+                                    # would jerk the joint into the limit in one substep (0.63
+                                    # rad once, the chain then blew up: physics README, "Not
+                                    # done"): it holds the joint where it is instead, for the
+                                    # rest of the substep. (Letting it go to the servo made the
+                                    # joint free to pass the limit, or, caught again, to chatter;
+                                    # in the tunnel the walls then drove the chain to 3e5 J.)
                                     changed = 1
-                                    mask[row] = 0.0
-                                    kind[k] = KIND_FREE
-                                    # and is not a limit row again in this substep (it would
-                                    # turn back and forth until the sweeps run out)
-                                    let_go = j_sat[s, j]
-                                    let_go[k] = LET_GO
-                                    j_sat[s, j] = let_go
-                                    if dead[j] == 0:
-                                        c[row] = ang[k] - j_servo[s, j][k]
-                                        mask[row] = 1.0
-                                        kind[k] = KIND_MOTOR
+                                    c[row] = 0.0
                             if changed != 0:
                                 j_kind[s, j] = kind
                                 j_mask[s, j] = mask

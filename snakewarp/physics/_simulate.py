@@ -386,7 +386,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
         (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
         *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
-        *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 4,
+        *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
         (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
         (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i),
     ]

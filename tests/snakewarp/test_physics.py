@@ -574,6 +574,28 @@ def _constant_limit_poses(snake: SnakeConfig, rng: np.random.Generator, n: int) 
     return np.broadcast_to(vals, (n, snake.n_steps, snake.n_joints, 2)).astype(np.float32)
 
 
+def test_tables_pressed_into_the_tunnel_walls_stay_calm():
+    """The tunnel's walls touch the straight snake from the start, so a curl presses the chain
+    into both. With the limit rule's release (a far-pulling limit row let go to its servo) the
+    joint could then be driven past its limit and the chain blew up: these three (an extreme
+    table, a constant limit pose, and a constant curl that ``bench/adversary.py --harm overlap
+    --scene tunnel`` found in its first generation) reached 2.4e5-5.1e5 J. A far-pulling limit
+    row now holds its joint where it is."""
+    from snakewarp.controller import angle_table
+
+    snake = SnakeConfig()
+    tab = np.concatenate([
+        _extreme_tables(snake, np.random.default_rng(0), 256)[222:223],
+        _constant_limit_poses(snake, np.random.default_rng(0), 200)[192:193],
+        angle_table(["(+ (- 0.5) (sqrt 1.2)) ; (sin (sin 3.1416))"], snake),
+    ])
+    r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
+    gained = r.energy_j.max(axis=1) - r.energy_j[:, 0]
+    assert np.all(gained < EXTRA_ENERGY_J) and np.all(r.max_speed_m_s < MAX_SPEED_M_S), (
+        gained, r.max_speed_m_s)
+    assert np.all(r.max_penetration_m < PENETRATION_M), r.max_penetration_m
+
+
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
     """Constant limit poses with every vertical axis at -limit stand as an upright arc. With
     freely rolling spheres a few of them roll on like a wheel over the flat floor; which ones
