@@ -25,8 +25,8 @@ simulation with extended position based dynamics", with the joint projection don
    servos at least halfway from their limit to the worst one);
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
    joint limits) are pushed apart, equal and opposite, and recorded; then a sphere that ends
-   up deeper than ``GROUND_CATCH`` radii in the ground (driven there within the substep, after
-   the contact pass) is lifted back to that depth and recorded as a contact;
+   up deeper than ``CATCH_DEPTH`` radii in the ground or a box (driven there within the
+   substep, after the contact pass) is pushed back to that depth and recorded as a contact;
 5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
    normal force of the push-out plus the joints' push) and restitution, removing only the
    separation speed that the push-outs themselves created.
@@ -72,10 +72,10 @@ KIND_LIMIT = wp.constant(3.0)  # axis at its hard limit: equality row at the lim
 #: of the limit (0.2 rad, 79 rad/s at 2.5 ms, where the servos drive at most 31) holds the
 #: joint where it is instead
 LIMIT_PULL_MAX = wp.constant(0.25)
-#: deepest a sphere may end a substep in the ground, as a fraction of its radius: 2.5 mm for the
-#: default robot, half the stated tolerance (``tolerances.PENETRATION_M``; the reference gaits
-#: reach 0.94 mm, extreme tables reached 5.07 without it)
-GROUND_CATCH = wp.constant(0.05)
+#: deepest a sphere may end a substep in the ground or a box, as a fraction of its radius:
+#: 2.5 mm for the default robot, half the stated tolerance (``tolerances.PENETRATION_M``; the
+#: reference gaits reach 0.94 mm, extreme tables reached 5.07 without it, the tunnel's walls 7.7)
+CATCH_DEPTH = wp.constant(0.05)
 COMPLIANCE = wp.constant(1.0e-3)
 ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
 #: phases of a substep (and the control-step diagnostics) that
@@ -1331,16 +1331,33 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 xs[s, i] = xa + n * (0.5 * pen)
                                 xs[s, k] = xb - n * (0.5 * pen)
                     # ground catch: a sphere the joints or the self contacts drove deeper than
-                    # GROUND_CATCH radii into the ground in this substep (not, or no longer, held
+                    # CATCH_DEPTH radii into the ground in this substep (not, or no longer, held
                     # by a ground contact) is lifted back to that depth, as a contact (friction
                     # and the restitution cap in the velocity pass; its offer of a held slot is
                     # void, the slots serve the joint solve); the next contact pass does the rest
                     for i in range(n_seg):
-                        pen = radius * (1.0 - GROUND_CATCH) - xs[s, i][2]
+                        pen = radius * (1.0 - CATCH_DEPTH) - xs[s, i][2]
                         if pen > 0.0 and nc < cap:
                             static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
                                            c_pen, c_vn, s, i, nc, ez, pen, radius, mass)
                             nc += 1
+                    # and the same for the boxes near the chain (their walls can trap a sphere
+                    # the joints press into them: the tunnel's reached 7.7 mm)
+                    catch = radius * CATCH_DEPTH
+                    lo, hi = chain_bounds(xs, s, n_seg, radius)
+                    for k in range(n_boxes):
+                        blo = box_lo[k]
+                        bhi = box_hi[k]
+                        if boxes_apart(blo, bhi, lo, hi):
+                            continue
+                        for i in range(n_seg):
+                            bc = box_contact(xs[s, i], radius, blo, bhi)
+                            pen = bc[3] - catch
+                            if pen > 0.0 and nc < cap:
+                                static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n,
+                                               c_lam, c_pen, c_vn, s, i, nc,
+                                               wp.vec3(bc[0], bc[1], bc[2]), pen, radius, mass)
+                                nc += 1
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):

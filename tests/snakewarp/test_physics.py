@@ -137,10 +137,10 @@ def test_no_sphere_ends_a_substep_deeper_in_the_ground_than_the_catch():
     contact pass, is lifted back to the ground catch's depth (2.5 mm) before the velocities:
     without it two evolved gaits and one extreme table ended a substep 5.1-6.0 mm deep."""
     from snakewarp.controller import angle_table
-    from snakewarp.physics._kernels import GROUND_CATCH
+    from snakewarp.physics._kernels import CATCH_DEPTH
 
     snake = SnakeConfig()
-    catch = snake.radius_m * GROUND_CATCH
+    catch = snake.radius_m * CATCH_DEPTH
     r = simulate(angle_table(list(DEEP_PHENOTYPES), snake), snake, audit=True)
     short = SnakeConfig(n_steps=30)
     table = _extreme_tables(short, np.random.default_rng(10), 1024)[609:610]
