@@ -574,20 +574,28 @@ def _constant_limit_poses(snake: SnakeConfig, rng: np.random.Generator, n: int) 
     return np.broadcast_to(vals, (n, snake.n_steps, snake.n_joints, 2)).astype(np.float32)
 
 
+#: evolved by ``bench/adversary.py --harm overlap --scene tunnel`` against 8eb40c1 (run 1): 3.1e5 J
+TUNNEL_ADVERSARY = (
+    "(+ (- (- (+ 1.6 1.5708) (sqr 0.3)) (- (sqrt 1.5708))) (- (sqrt (* time 0.3)) (nop (sqrt "
+    "segment_id)))) ; (* (sqr (sin (sqr 1.4))) (* (/ (cos 1.2) (nop segment_id)) (- (+ 1.6 "
+    "1.5708) (- time))))")
+
+
 def test_tables_pressed_into_the_tunnel_walls_stay_calm():
     """The tunnel's walls touch the straight snake from the start, so a curl presses the chain
     into both. With the limit rule's release (a far-pulling limit row let go to its servo) the
-    joint could then be driven past its limit and the chain blew up: these three (an extreme
-    table, a constant limit pose, and a constant curl that ``bench/adversary.py --harm overlap
-    --scene tunnel`` found in its first generation) reached 2.4e5-5.1e5 J. A far-pulling limit
-    row now holds its joint where it is."""
+    joint could then be driven past its limit and the chain blew up: the first three (an
+    extreme table, a constant limit pose, and a constant curl that ``bench/adversary.py --harm
+    overlap --scene tunnel`` found in its first generation) reached 2.4e5-5.1e5 J. A far-pulling
+    limit row now holds its joint where it is; the fourth, evolved against that kernel, blew it
+    up too (3.1e5 J) until the catch pushed spheres back out of the walls as well."""
     from snakewarp.controller import angle_table
 
     snake = SnakeConfig()
     tab = np.concatenate([
         _extreme_tables(snake, np.random.default_rng(0), 256)[222:223],
         _constant_limit_poses(snake, np.random.default_rng(0), 200)[192:193],
-        angle_table(["(+ (- 0.5) (sqrt 1.2)) ; (sin (sin 3.1416))"], snake),
+        angle_table(["(+ (- 0.5) (sqrt 1.2)) ; (sin (sin 3.1416))", TUNNEL_ADVERSARY], snake),
     ])
     r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
     gained = r.energy_j.max(axis=1) - r.energy_j[:, 0]
