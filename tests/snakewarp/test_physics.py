@@ -604,6 +604,19 @@ def test_tables_pressed_into_the_tunnel_walls_stay_calm():
     assert np.all(r.max_penetration_m < PENETRATION_M), r.max_penetration_m
 
 
+@pytest.mark.xfail(strict=True, reason="open: in the tunnel, walls that touch the snake and the "
+                   "limit rows conflict within a substep (physics README, 'Not done')")
+def test_joints_pressed_against_the_tunnel_walls_keep_their_limits():
+    """Blind extreme trials in the tunnel end substeps up to 245 mrad past a joint limit (49 at
+    the control-step samples), where the tolerance is 100: the held wall and ground contacts and
+    the limit rows cannot all be met, and the compliance gives. Four of the 256 (seed 0) break
+    the tolerance; the worst is pinned here until the active set resolves the conflict."""
+    snake = SnakeConfig()
+    tab = _extreme_tables(snake, np.random.default_rng(0), 256)[255:256]
+    r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
+    assert r.max_joint_excess_rad.max() < JOINT_EXCESS_RAD, r.max_joint_excess_rad
+
+
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
     """Constant limit poses with every vertical axis at -limit stand as an upright arc. With
     freely rolling spheres a few of them roll on like a wheel over the flat floor; which ones
