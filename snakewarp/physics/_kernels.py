@@ -531,6 +531,61 @@ def static_contact(
 
 
 @wp.func
+def push_out_static(
+    xs: wp.array2d(dtype=wp.vec3),
+    vs: wp.array2d(dtype=wp.vec3),
+    ws: wp.array2d(dtype=wp.vec3),
+    b_n: wp.array2d(dtype=wp.vec3),
+    b_f: wp.array2d(dtype=float),
+    b_pen: wp.array2d(dtype=float),
+    b_ci: wp.array2d(dtype=int),
+    c_a: wp.array2d(dtype=int),
+    c_b: wp.array2d(dtype=int),
+    c_n: wp.array2d(dtype=wp.vec3),
+    c_lam: wp.array2d(dtype=float),
+    c_pen: wp.array2d(dtype=float),
+    c_vn: wp.array2d(dtype=float),
+    box_lo: wp.array(dtype=wp.vec3),
+    box_hi: wp.array(dtype=wp.vec3),
+    n_boxes: int,
+    s: int,
+    n_seg: int,
+    nc: int,
+    cap: int,
+    lo: wp.vec3,
+    hi: wp.vec3,
+    floor: float,
+    allow: float,
+    radius: float,
+    mass: float,
+) -> int:
+    """Every sphere of snake ``s`` whose centre is below ``floor`` (m), or deeper than ``allow``
+    (m) in a box near the chain's bounds (lo, hi), pushed out by the excess and recorded as
+    static contacts ``nc``, ``nc + 1``, ... (at most ``cap``); returns the new count. The contact
+    pass: floor = radius, allow = 0; the catch: CATCH_DEPTH radii deep."""
+    ez = wp.vec3(0.0, 0.0, 1.0)
+    for i in range(n_seg):
+        pen = floor - xs[s, i][2]
+        if pen > 0.0 and nc < cap:
+            static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam, c_pen, c_vn,
+                           s, i, nc, ez, pen, radius, mass)
+            nc += 1
+    for k in range(n_boxes):
+        blo = box_lo[k]
+        bhi = box_hi[k]
+        if boxes_apart(blo, bhi, lo, hi):
+            continue
+        for i in range(n_seg):
+            bc = box_contact(xs[s, i], radius, blo, bhi)
+            pen = bc[3] - allow
+            if pen > 0.0 and nc < cap:
+                static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam, c_pen,
+                               c_vn, s, i, nc, wp.vec3(bc[0], bc[1], bc[2]), pen, radius, mass)
+                nc += 1
+    return nc
+
+
+@wp.func
 def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
     """Keep rows/columns with m = 1, make the others identity rows. Kept rows get a compliance
     of COMPLIANCE times their diagonal, so that a chain held by many contacts (more rows than
@@ -859,7 +914,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         inv_i = 1.0 / inertia
         n_joints = n_seg - 1
         cap = n_seg * CONTACTS_PER_SEGMENT
-        ez = wp.vec3(0.0, 0.0, 1.0)
         # generalised inverse masses of a point on the surface for a tangential / any direction
         w_tan = inv_m + radius * radius * inv_i
         lam_motor_max = tau_max * h * h
@@ -938,27 +992,9 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     for i in range(2 * n_seg):
                         b_f[s, i] = 0.0
                         b_pen[s, i] = 0.0
-                    for i in range(n_seg):
-                        x = xs[s, i]
-                        pen = radius - x[2]
-                        if pen > 0.0 and nc < cap:
-                            static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
-                                           c_pen, c_vn, s, i, nc, ez, pen, radius, mass)
-                            nc += 1
-                    for k in range(n_boxes):
-                        blo = box_lo[k]
-                        bhi = box_hi[k]
-                        if boxes_apart(blo, bhi, lo, hi):
-                            continue
-                        for i in range(n_seg):
-                            x = xs[s, i]
-                            bc = box_contact(x, radius, blo, bhi)
-                            pen = bc[3]
-                            if pen > 0.0 and nc < cap:
-                                static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n,
-                                               c_lam, c_pen, c_vn, s, i, nc,
-                                               wp.vec3(bc[0], bc[1], bc[2]), pen, radius, mass)
-                                nc += 1
+                    nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
+                                         c_pen, c_vn, box_lo, box_hi, n_boxes, s, n_seg, nc, cap,
+                                         lo, hi, radius, 0.0, radius, mass)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):
@@ -1335,29 +1371,13 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     # by a ground contact) is lifted back to that depth, as a contact (friction
                     # and the restitution cap in the velocity pass; its offer of a held slot is
                     # void, the slots serve the joint solve); the next contact pass does the rest
-                    for i in range(n_seg):
-                        pen = radius * (1.0 - CATCH_DEPTH) - xs[s, i][2]
-                        if pen > 0.0 and nc < cap:
-                            static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
-                                           c_pen, c_vn, s, i, nc, ez, pen, radius, mass)
-                            nc += 1
-                    # and the same for the boxes near the chain (their walls can trap a sphere
-                    # the joints press into them: the tunnel's reached 7.7 mm)
-                    catch = radius * CATCH_DEPTH
+                    # (and the same for the boxes near the chain, whose walls can trap a sphere the
+                    # joints press into them: the tunnel's reached 7.7 mm)
                     lo, hi = chain_bounds(xs, s, n_seg, radius)
-                    for k in range(n_boxes):
-                        blo = box_lo[k]
-                        bhi = box_hi[k]
-                        if boxes_apart(blo, bhi, lo, hi):
-                            continue
-                        for i in range(n_seg):
-                            bc = box_contact(xs[s, i], radius, blo, bhi)
-                            pen = bc[3] - catch
-                            if pen > 0.0 and nc < cap:
-                                static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n,
-                                               c_lam, c_pen, c_vn, s, i, nc,
-                                               wp.vec3(bc[0], bc[1], bc[2]), pen, radius, mass)
-                                nc += 1
+                    nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
+                                         c_pen, c_vn, box_lo, box_hi, n_boxes, s, n_seg, nc, cap,
+                                         lo, hi, radius * (1.0 - CATCH_DEPTH),
+                                         radius * CATCH_DEPTH, radius, mass)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):
