@@ -29,7 +29,9 @@ simulation with extended position based dynamics", with the joint projection don
    substep, after the contact pass) is pushed back to that depth and recorded as a contact;
 5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
    normal force of the push-out plus the joints' push) and restitution, removing only the
-   separation speed that the push-outs themselves created.
+   separation speed that the push-outs themselves created; then the joint stops
+   (``joint_stops``): a joint's approach speed to its limit is cut to what reaches the limit in
+   the next substep, so the next prediction starts no joint past it.
 
 No position correction acts on one body alone after the joint solve except the momentum-
 conserving self-contact push and the ground catch, which acts only on what one substep drove
@@ -623,6 +625,45 @@ def joint_angles(qa: wp.quat, qb: wp.quat) -> wp.vec2:
     """(horizontal, vertical) Cardan angles of the relative rotation R_a^T R_b = Rz(h) Ry(v)."""
     d = wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
     return wp.vec2(wp.atan2(d[1], d[0]), wp.atan2(-d[2], wp.sqrt(d[0] * d[0] + d[1] * d[1])))
+
+
+@wp.func
+def joint_stops(
+    qs: wp.array2d(dtype=wp.quat),
+    ws: wp.array2d(dtype=wp.vec3),
+    s: int,
+    n_seg: int,
+    limit: float,
+    h: float,
+):
+    """Hard joint stops at the velocity level (speculative, as speculative contacts): a joint
+    whose angular velocity (rad/s) would carry an actuated angle past its limit (rad) within
+    the next substep of h (s) has that approach rate cut to what reaches the limit, by equal
+    and opposite angular impulses on its two spheres (momentum kept, energy only removed); the
+    rate at or past the limit becomes 0. Without it, a solve that swung a joint far in one
+    substep (two held, sticking spheres closing a gap) left a spin that carried the next
+    prediction up to 0.8 rad past the limit, more than one linearised limit row pulls back.
+    Head to tail, once (Gauss-Seidel); a joint whose angles the rate cannot reach the limit
+    from is skipped (|gradient| <= 11, ``cardan_rows``)."""
+    for j in range(n_seg - 1):
+        qa = qs[s, j]
+        qb = qs[s, j + 1]
+        wrel = ws[s, j + 1] - ws[s, j]
+        ang = joint_angles(qa, qb)
+        reach = 11.0 * wp.length(wrel) * h
+        if wp.abs(ang[0]) + reach > limit or wp.abs(ang[1]) + reach > limit:
+            ang3 = cardan_angles(qa, qb)
+            g = cardan_rows(qa, ang3)
+            for k in range(2):
+                gk = wp.vec3(g[k, 0], g[k, 1], g[k, 2])
+                rate = wp.dot(gk, ws[s, j + 1] - ws[s, j])
+                room_hi = wp.max(limit - ang3[k], 0.0) / h
+                room_lo = wp.min(-limit - ang3[k], 0.0) / h
+                target = wp.clamp(rate, room_lo, room_hi)
+                if target != rate:
+                    dw = gk * ((rate - target) / (2.0 * wp.dot(gk, gk)))
+                    ws[s, j] = ws[s, j] + dw
+                    ws[s, j + 1] = ws[s, j + 1] - dw
 
 
 @wp.func
@@ -1454,6 +1495,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         ws[s, a] = wa
                         if b >= 0:
                             ws[s, b] = wb
+                    joint_stops(qs, ws, s, n_seg, limit, h)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):

@@ -125,7 +125,8 @@ def test_nothing_penetrates_beyond_tolerance_in_motion(scene_name):
 
 
 #: Gaits evolved by ``bench/adversary.py --harm overlap`` (55a4f52, runs 1 and 2): the joints
-#: drove a sphere 6.02 and 5.64 mm into the ground within one substep
+#: drove a sphere 6.02 and 5.64 mm into the ground within one substep. Since the joint stops
+#: (``joint_stops``) the first reaches 1.8 mm without the catch, the second still 5.1 mm
 DEEP_PHENOTYPES = (
     "(/ (sin (/ (sin time) (sin (sin (nop 1.5708))))) (sin 0.5)) ; (/ (sin time) (sin (sin 0.5)))",
     "(- time time) ; (+ (sin (nop (+ time time))) (nop (cos (+ time time))))",
@@ -135,7 +136,8 @@ DEEP_PHENOTYPES = (
 def test_no_sphere_ends_a_substep_deeper_in_the_ground_than_the_catch():
     """A sphere the joint solve drives into the ground within a substep, after that substep's
     contact pass, is lifted back to the ground catch's depth (2.5 mm) before the velocities:
-    without it two evolved gaits and one extreme table ended a substep 5.1-6.0 mm deep."""
+    without it the second evolved gait and one extreme table end a substep 5.1 and 3.6 mm deep
+    (6.0 and 5.1 mm before the joint stops)."""
     from snakewarp.controller import angle_table
     from snakewarp.physics._kernels import CATCH_DEPTH
 
@@ -146,7 +148,9 @@ def test_no_sphere_ends_a_substep_deeper_in_the_ground_than_the_catch():
     table = _extreme_tables(short, np.random.default_rng(10), 1024)[609:610]
     t = simulate(table, short, audit=True)
     depth = np.concatenate([r.max_penetration_m, t.max_penetration_m])
-    assert np.all(depth < catch + 1e-6) and np.all(depth > 0.9 * catch), depth
+    assert np.all(depth < catch + 1e-6), depth
+    caught = depth[1:]  # those the catch stops
+    assert np.all(caught > 0.9 * catch), depth
 
 
 def test_coiling_snake_does_not_pass_through_itself():
@@ -179,8 +183,9 @@ def test_servos_keep_to_their_torque_limit_and_the_solve_settles():
     rows flip between saturated and tracking for a few sweeps. At the default 12 sweeps it
     settles in practically every substep: the servos keep to their limit and the reference gaits
     move as with 48 sweeps (within 0.1 %). A cap of 3 leaves it unsettled in 1-4 % of
-    servo-substeps, which moved lateral undulation's fitness by 2.5x in these 2 s. Holding
-    still needs far less than full torque; limp joints have no servo."""
+    servo-substeps, which moves the fitness of sidewinding_w1.5 and lateral undulation by 20 %
+    in these 2 s (lateral undulation's by 2.5x before the joint stops). Holding still needs far
+    less than full torque; limp joints have no servo."""
     snake = SnakeConfig(n_steps=40)
     ref = np.stack([g(snake)[:40] for g in gaits.REFERENCE_GAITS.values()])
     r = simulate(ref, snake)
@@ -198,7 +203,7 @@ def test_servos_keep_to_their_torque_limit_and_the_solve_settles():
     assert change(r).max() < 0.05, change(r)
     capped = simulate(ref, snake.model_copy(update={"solver_sweeps": 3}))
     assert capped.over_torque_share.mean() > 4 * r.over_torque_share.mean()
-    assert change(capped).max() > 0.3  # so the comparison above can fail
+    assert change(capped).max() > 0.1  # so the comparison above can fail
 
 
 def test_passive_chain_dropped_from_a_height_gains_no_energy():
@@ -604,15 +609,15 @@ def test_tables_pressed_into_the_tunnel_walls_stay_calm():
     assert np.all(r.max_penetration_m < PENETRATION_M), r.max_penetration_m
 
 
-@pytest.mark.xfail(strict=True, reason="open: in the tunnel, walls that touch the snake and the "
-                   "limit rows conflict within a substep (physics README, 'Not done')")
 def test_joints_pressed_against_the_tunnel_walls_keep_their_limits():
-    """Blind extreme trials in the tunnel end substeps up to 245 mrad past a joint limit (49 at
-    the control-step samples), where the tolerance is 100: the held wall and ground contacts and
-    the limit rows cannot all be met, and the compliance gives. Four of the 256 (seed 0) break
-    the tolerance; the worst is pinned here until the active set resolves the conflict."""
+    """Blind extreme trials in the tunnel, before the joint stops (``joint_stops``), ended
+    substeps up to 245 mrad past a joint limit, where the tolerance is 100: a joint solve that
+    closed the gap of two held, sticking spheres (one pushed out of a wall) swung their joint
+    0.4 rad in one substep, and the spin carried the next prediction 0.8 rad past the limit,
+    more than one linearised limit row pulls back. These are the four of the 256 (seed 0) that
+    broke the tolerance; the stops cut the approach speed at the limits."""
     snake = SnakeConfig()
-    tab = _extreme_tables(snake, np.random.default_rng(0), 256)[255:256]
+    tab = _extreme_tables(snake, np.random.default_rng(0), 256)[[61, 85, 191, 255]]
     r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
     assert r.max_joint_excess_rad.max() < JOINT_EXCESS_RAD, r.max_joint_excess_rad
 
@@ -620,13 +625,13 @@ def test_joints_pressed_against_the_tunnel_walls_keep_their_limits():
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
     """Constant limit poses with every vertical axis at -limit stand as an upright arc. With
     freely rolling spheres a few of them roll on like a wheel over the flat floor; which ones
-    depends on the last bits of the arithmetic (seed 24, table 141 now and with the two-ended
-    joint solve; seed 23, table 121 while only the contacts went first; seed 6, table 13 before
-    the two-ended solve). With a rolling resistance of 0.1 mm this one stops, as in MuJoCo (soft
-    contacts), gaining no more energy than the servos' own work. (Of the 14 arcs of seeds 6-25
-    that roll faster than 5 cm/s, 3 stop so, as 3 of 8 and of 9 did before; the others keep
-    moving with the servos' work, physics README, "Rolling resistance".)"""
-    tab = _constant_limit_poses(SnakeConfig(), np.random.default_rng(24), 200)[141:142]
+    depends on the last bits of the arithmetic (seed 9, table 39 since the joint stops; seed 24,
+    table 141 before them; seed 23, table 121 and seed 6, table 13 with earlier solvers). With a
+    rolling resistance of 0.1 mm this one stops, as in MuJoCo (soft contacts), gaining no more
+    energy than the servos' own work. (Of the 22 arcs of seeds 6-25 that roll faster than
+    5 cm/s, 3 stop so, as 3 of 14, of 8 and of 9 did before; the others keep moving with the
+    servos' work, physics README, "Rolling resistance".)"""
+    tab = _constant_limit_poses(SnakeConfig(), np.random.default_rng(9), 200)[39:40]
     free, resisted = SnakeConfig(), SnakeConfig(rolling_resistance_m=1e-4)
     r_free, r_res = simulate(tab, free), simulate(tab, resisted)
     assert _last_second_speed(r_free, free)[0] > 0.05
