@@ -149,15 +149,18 @@ def main(argv=None) -> int:
           + (f"; {len(seeds)} seed genotypes from {args.seed_runs}" if seeds else "") + ")")
     print("| run | fastest m/s | most J | deepest overlap mm | joint excess mrad | genotype |")
     print("|---|---|---|---|---|---|")
-    bad = 0
+    bad = []
     for k, phen in enumerate(worst):
         m = {h: float(v[k]) for h, v in measures.items()}
-        bad += any(m[h] >= b for h, b in BOUNDS.items())
+        if any(m[h] >= b for h, b in BOUNDS.items()):
+            bad.append(k)
         short = phen if len(phen) <= 120 else phen[:117] + "..."
         print(f"| {k} | {m['speed']:.2f} | {m['energy']:.1f} | {m['overlap']:.2f} "
               f"| {m['excess']:.1f} | `{short}` |")
     print(f"bounds: {bounds_text()}: "
-          + ("all runs within them" if not bad else f"{bad} run(s) beyond them"))
+          + ("all runs within them" if not bad else f"{len(bad)} run(s) beyond them"))
+    for k in bad:  # whole, to replay (a test's phenotype, controller.angle_table)
+        print(f"run {k}, beyond: {worst[k]}")
     return 1 if bad else 0
 
 

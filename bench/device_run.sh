@@ -20,6 +20,7 @@
 #   bash bench/device_run.sh check   # the audited robustness tables, CPU/CUDA agreement, lanes'
 #                                    # bit-identity, throughput beside MuJoCo Warp at 2,000
 #   bash bench/device_run.sh ab+check  # both, most important first (~7 min)
+#   bash bench/device_run.sh quick     # ab+check without MuJoCo Warp (no .wpdev/4 to carry)
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -138,5 +139,6 @@ case "${1:-all}" in
   ab) compile_all; ab; ab_largest ;;
   check) compile_all; check; beside_mujoco_warp ;;
   ab+check) compile_all; ab; check; ab_largest; beside_mujoco_warp ;;
+  quick) compile_all; ab; check; ab_largest ;;
 esac
 cat "$OUT/log.txt"
