@@ -22,7 +22,9 @@ simulation with extended position based dynamics", with the joint projection don
    whose tangential reaction leaves the static cone are handled by a small active-set loop
    (motor saturation warm-started from the last substep of the same control step; a first
    check that lets contacts go leaves the servo rows for the next one; a check clamps only the
-   servos at least halfway from their limit to the worst one);
+   servos at least halfway from their limit to the worst one). Where that Newton step leaves
+   a joint more than ``RESOLVE_EXCESS`` past its limit, a second one solves the hard rows alone
+   (attachment, twist, limits) from where the first ended;
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
    joint limits) are pushed apart, equal and opposite, and recorded; then a sphere that ends
    up deeper than ``CATCH_DEPTH`` radii in the ground or a box (driven there within the
@@ -78,6 +80,9 @@ LIMIT_PULL_MAX = wp.constant(0.25)
 #: 2.5 mm for the default robot, half the stated tolerance (``tolerances.PENETRATION_M``; the
 #: reference gaits reach 0.94 mm, extreme tables reached 5.07 without it, the tunnel's walls 7.7)
 CATCH_DEPTH = wp.constant(0.05)
+#: a joint the joint solve leaves further past its limit than this (rad) is solved again: the
+#: reference gaits' tolerance (a wedge in the tunnel reached 115 mrad with one step, 33 with two)
+RESOLVE_EXCESS = wp.constant(0.02)
 COMPLIANCE = wp.constant(1.0e-3)
 ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
 #: phases of a substep (and the control-step diagnostics) that
@@ -1040,348 +1045,362 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):
                     t_mark = tick(prof, s, lane, PH_STATIC_CONTACTS, t_mark)
-                # ---- joints: attachment, twist, motors and limits of the whole chain, solved
-                # directly
-                for j in range(lane, n_joints, wp.static(lanes)):
-                    a = j
-                    b = j + 1
-                    qa = qs[s, a]
-                    qb = qs[s, b]
-                    ra = wp.quat_rotate(qa, wp.vec3(-radius, 0.0, 0.0))
-                    rb = wp.quat_rotate(qb, wp.vec3(radius, 0.0, 0.0))
-                    att = (xs[s, a] + ra) - (xs[s, b] + rb)
-                    ang3 = cardan_angles(qa, qb)
-                    g = cardan_rows(qa, ang3)
-                    ang = wp.vec2(ang3[0], ang3[1])
-                    c = wp.spatial_vector(att[0], att[1], att[2], ang3[2], 0.0, 0.0)
-                    mask = wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 0.0, 0.0)
-                    fix = wp.spatial_vector()
-                    kind = wp.vec2(KIND_FREE, KIND_FREE)
-                    if dead[j] == 0:
-                        # ODE-style motor: joint speed gain*(desired - angle at substep start)
-                        ang0 = joint_angles(qps[s, a], qps[s, b])
-                        sat = j_sat[s, j]
-                        target = wp.vec2()
-                        for k in range(2):
-                            target[k] = servo_target(ang0[k], angles[s, step, j, k], gain, h,
-                                                     limit)
-                            c[4 + k] = ang[k] - target[k]
-                            if sat[k] != 0.0 and sub > 0:
-                                # saturated in the last substep of this control step: start
-                                # from full torque (not after the desired angle has changed:
-                                # from a wrong guess there the active set could settle on a
-                                # wrong set, 3 of 1,024 high-frequency bang-bang tables ran away)
-                                kind[k] = KIND_FORCE
-                                fix[4 + k] = sat[k] * lam_motor_max
-                            else:
-                                mask[4 + k] = 1.0
-                                kind[k] = KIND_MOTOR
-                    else:
-                        for k in range(2):
-                            if wp.abs(ang[k]) > limit:
-                                c[4 + k] = ang[k] - wp.sign(ang[k]) * limit
-                                mask[4 + k] = 1.0
-                                kind[k] = KIND_LIMIT
-                    j_ra[s, j] = ra
-                    j_rb[s, j] = rb
-                    # rows in the order of the constraint vector: twist, horizontal, vertical
-                    j_g[s, j] = wp.matrix_from_rows(
-                        wp.vec3(g[2, 0], g[2, 1], g[2, 2]),
-                        wp.vec3(g[0, 0], g[0, 1], g[0, 2]),
-                        wp.vec3(g[1, 0], g[1, 1], g[1, 2]),
-                    )
-                    j_c[s, j] = c
-                    j_mask[s, j] = mask
-                    j_fix[s, j] = fix
-                    j_ang[s, j] = ang
-                    j_kind[s, j] = kind
-                # J W J^T; a body held by a contact cannot move along its normal, and while the
-                # contact sticks its contact point cannot slide (released below when static
-                # friction cannot supply the tangential reaction)
-                for i in range(lane, n_seg, wp.static(lanes)):
-                    if mu_s > 0.0:
-                        b_f[s, 2 * i + 1] = b_f[s, 2 * i]
-                    held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan)
-                    b_rel[s, i] = 1  # every joint's blocks are new
-                if wp.static(coop):
-                    snake_sync(wp.static(lanes))
-                if wp.static(profile):
-                    t_mark = tick(prof, s, lane, PH_JOINT_ROWS, t_mark)
-                # block Cholesky of the tridiagonal J W J^T dlam = -C, eliminated from both ends
-                # of the chain towards the middle joint at once (a twisted factorisation: half
-                # the serial recursion), only where something changed: the head side from joint
-                # `top` to `mid`, the tail side from `bot` to `mid`, the middle always; the
-                # terms only of the joints `t_lo`..`t_hi` whose terms changed (all at first).
-                # Rows that are free or force-limited are identity rows carrying their fixed
-                # lambda.
-                mid = n_joints // 2
-                top = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                bot = n_joints - 1
-                t_lo = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                t_hi = n_joints - 1
-                peak = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-                span = wp.vec3i(n_joints, -1, 0)
-                for sweep in range(sweeps):
-                    # the blocks of the joints at bodies whose held contacts changed (all at first)
+                # The joint solve is one Newton step of the position constraints. Where it leaves
+                # a joint more than RESOLVE_EXCESS past its limit (its linearisation was off: a
+                # large swing, a wedge), a second step solves the hard rows alone (attachment,
+                # twist and the limits, the servos as if dead, so that no servo exceeds its
+                # torque) from the state the first reached.
+                for newton in range(2):
+                    # ---- joints: attachment, twist, motors and limits of the whole chain, solved
+                    # directly
                     for j in range(lane, n_joints, wp.static(lanes)):
-                        if b_rel[s, j] + b_rel[s, j + 1] > 0:
-                            chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
-                    if wp.static(coop):
-                        snake_sync(wp.static(lanes))
-                    if wp.static(profile):
-                        t_mark = tick(prof, s, lane, PH_GRAM, t_mark)
-                        if lane == 0:  # the solver's effort: sweeps (in all, and in this
-                            # substep), and rows each refactors
-                            prof[s, N_PHASES] = prof[s, N_PHASES] + wp.int64(1)
-                            prof[s, N_PHASES + 1] = prof[s, N_PHASES + 1] + wp.int64(bot - top + 1)
-                            col = N_PHASES + 2 + step * substeps + sub
-                            prof[s, col] = prof[s, col] + wp.int64(1)
-                    # each changed joint's own terms ...
-                    for j in range(t_lo + lane, t_hi + 1, wp.static(lanes)):
-                        m = j_mask[s, j]
-                        f = j_fix[s, j]
-                        af = mul_servo(j_d[s, j], f, 0)
-                        if j > 0:
-                            af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
-                            j_bm[s, j] = mask_rows_cols(j_b[s, j], j_mask[s, j - 1], m)
-                        if j < n_joints - 1:
-                            af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
-                        j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
-                        j_dm[s, j] = mask_sym(j_d[s, j], m)
-                    if wp.static(coop):
-                        snake_sync(wp.static(lanes))
-                    if wp.static(profile):
-                        t_mark = tick(prof, s, lane, PH_TERMS, t_mark)
-                    # ... then the two recursions towards the middle: step t < n_top eliminates
-                    # head-side joint top + t into its successor, the others tail-side joints
-                    # from bot down; lane 0 takes the head side, lane 1 the tail side (one thread
-                    # both, one after the other). One loop body for both sides keeps the kernel's
-                    # registers (ptxas, sm_90: 1,200 bytes of spill stores with a loop each, 748
-                    # with one).
-                    n_top = mid - top
-                    steps_t = end_steps(lane, wp.static(lanes), n_top, n_top + bot - mid)
-                    for t in range(steps_t[0], steps_t[1]):
-                        j = top + t
-                        nb = j - 1  # the neighbour already factored
-                        edge = j
-                        if t >= n_top:
-                            j = bot - (t - n_top)
-                            nb = j + 1
-                            edge = j + 1
-                        dm = j_dm[s, j]
-                        rhs = j_rhs[s, j]
-                        if nb >= 0 and nb < n_joints:
-                            cb = j_bm[s, edge]
-                            if t >= n_top:
-                                cb = wp.transpose(cb)
-                            dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
-                        factor(j_l, j_y, s, j, dm, rhs)
-                    if wp.static(coop):
-                        snake_sync(wp.static(lanes))
-                    if wp.static(profile):
-                        t_mark = tick(prof, s, lane, PH_RECURSION, t_mark)
-                    if lane == 0:
-                        dm = j_dm[s, mid]
-                        rhs = j_rhs[s, mid]
-                        if mid > 0:
-                            dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, j_bm[s, mid], dm, rhs)
-                        if mid < n_joints - 1:
-                            dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
-                                             wp.transpose(j_bm[s, mid + 1]), dm, rhs)
-                        factor(j_l, j_y, s, mid, dm, rhs)
-                        lam_mid = upper_solve(j_l[s, mid], j_y[s, mid])
-                        j_lam[s, mid] = lam_mid
-                        peak = servo_peak(0.0, lam_mid, j_kind[s, mid])
-                    if wp.static(coop):
-                        snake_sync(wp.static(lanes))
-                    if wp.static(profile):
-                        t_mark = tick(prof, s, lane, PH_MIDDLE, t_mark)
-                    # back substitution from the middle outwards: step u < mid solves head-side
-                    # joint mid - 1 - u, the others tail-side joints from mid + 1 on
-                    # (with the tracking servos' largest impulse, for the clamping below)
-                    if lane != 0:
-                        peak = 0.0
-                    steps_u = end_steps(lane, wp.static(lanes), mid, n_joints - 1)
-                    for u in range(steps_u[0], steps_u[1]):
-                        j = mid - 1 - u
-                        nb = j + 1  # the neighbour already solved, towards the middle
-                        edge = j + 1
-                        if u >= mid:
-                            j = u + 1
-                            nb = j - 1
-                            edge = j
-                        peak = servo_peak(peak,
-                                          back_solve(j_l, j_x, j_y, j_lam, s, j, edge,
-                                                     j_lam[s, nb]),
-                                          j_kind[s, j])
-                    if wp.static(coop):
-                        lane_peak[s, lane] = peak
-                        snake_sync(wp.static(lanes))
-                        peak = wp.max(lane_peak[s, 0], lane_peak[s, 1])  # the solving lanes
-                    if wp.static(profile):
-                        t_mark = tick(prof, s, lane, PH_BACK_SUBSTITUTION, t_mark)
-                    if sweep == sweeps - 1:
-                        break
-                    span = wp.vec3i(n_joints, -1, 0)
-                    # a contact that the joints would pull away from lets go; one whose
-                    # tangential reaction exceeds the static cone slides (dynamic friction:
-                    # velocity pass)
+                        a = j
+                        b = j + 1
+                        qa = qs[s, a]
+                        qb = qs[s, b]
+                        ra = wp.quat_rotate(qa, wp.vec3(-radius, 0.0, 0.0))
+                        rb = wp.quat_rotate(qb, wp.vec3(radius, 0.0, 0.0))
+                        att = (xs[s, a] + ra) - (xs[s, b] + rb)
+                        ang3 = cardan_angles(qa, qb)
+                        g = cardan_rows(qa, ang3)
+                        ang = wp.vec2(ang3[0], ang3[1])
+                        c = wp.spatial_vector(att[0], att[1], att[2], ang3[2], 0.0, 0.0)
+                        mask = wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 0.0, 0.0)
+                        fix = wp.spatial_vector()
+                        kind = wp.vec2(KIND_FREE, KIND_FREE)
+                        if dead[j] == 0 and newton == 0:
+                            # ODE-style motor: joint speed gain*(desired - angle at substep start)
+                            ang0 = joint_angles(qps[s, a], qps[s, b])
+                            sat = j_sat[s, j]
+                            target = wp.vec2()
+                            for k in range(2):
+                                target[k] = servo_target(ang0[k], angles[s, step, j, k], gain, h,
+                                                         limit)
+                                c[4 + k] = ang[k] - target[k]
+                                if sat[k] != 0.0 and sub > 0:
+                                    # saturated in the last substep of this control step: start
+                                    # from full torque (not after the desired angle has changed:
+                                    # from a wrong guess there the active set could settle on a
+                                    # wrong set, 3 of 1,024 high-frequency bang-bang tables ran away)
+                                    kind[k] = KIND_FORCE
+                                    fix[4 + k] = sat[k] * lam_motor_max
+                                else:
+                                    mask[4 + k] = 1.0
+                                    kind[k] = KIND_MOTOR
+                        else:
+                            for k in range(2):
+                                if wp.abs(ang[k]) > limit:
+                                    c[4 + k] = ang[k] - wp.sign(ang[k]) * limit
+                                    mask[4 + k] = 1.0
+                                    kind[k] = KIND_LIMIT
+                        j_ra[s, j] = ra
+                        j_rb[s, j] = rb
+                        # rows in the order of the constraint vector: twist, horizontal, vertical
+                        j_g[s, j] = wp.matrix_from_rows(
+                            wp.vec3(g[2, 0], g[2, 1], g[2, 2]),
+                            wp.vec3(g[0, 0], g[0, 1], g[0, 2]),
+                            wp.vec3(g[1, 0], g[1, 1], g[1, 2]),
+                        )
+                        j_c[s, j] = c
+                        j_mask[s, j] = mask
+                        j_fix[s, j] = fix
+                        j_ang[s, j] = ang
+                        j_kind[s, j] = kind
+                    # J W J^T; a body held by a contact cannot move along its normal, and while the
+                    # contact sticks its contact point cannot slide (released below when static
+                    # friction cannot supply the tangential reaction)
                     for i in range(lane, n_seg, wp.static(lanes)):
-                        released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                        if b_f[s, 2 * i] > 0.0:
-                            pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                            lin = wp.vec3(pi[0], pi[1], pi[2])
-                            nrm = b_n[s, 2 * i]
-                            pn = wp.dot(lin, nrm)
-                            if pn > 0.0:
-                                b_f[s, 2 * i] = 0.0
-                                b_f[s, 2 * i + 1] = 0.0
-                                released = 1
-                            elif b_f[s, 2 * i + 1] > 0.0:
-                                ang_i = wp.vec3(pi[3], pi[4], pi[5])
-                                rt = (
-                                    inv_m * (lin - nrm * pn)
-                                    + inv_i * wp.cross(ang_i, nrm * (-radius))
-                                ) / w_tan
-                                if wp.length(rt) > mu_s * (c_lam[s, b_ci[s, 2 * i]] - pn):
+                        if mu_s > 0.0:
+                            b_f[s, 2 * i + 1] = b_f[s, 2 * i]
+                        held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan)
+                        b_rel[s, i] = 1  # every joint's blocks are new
+                    if wp.static(coop):
+                        snake_sync(wp.static(lanes))
+                    if wp.static(profile):
+                        t_mark = tick(prof, s, lane, PH_JOINT_ROWS, t_mark)
+                    # block Cholesky of the tridiagonal J W J^T dlam = -C, eliminated from both ends
+                    # of the chain towards the middle joint at once (a twisted factorisation: half
+                    # the serial recursion), only where something changed: the head side from joint
+                    # `top` to `mid`, the tail side from `bot` to `mid`, the middle always; the
+                    # terms only of the joints `t_lo`..`t_hi` whose terms changed (all at first).
+                    # Rows that are free or force-limited are identity rows carrying their fixed
+                    # lambda.
+                    mid = n_joints // 2
+                    top = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                    bot = n_joints - 1
+                    t_lo = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                    t_hi = n_joints - 1
+                    peak = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+                    span = wp.vec3i(n_joints, -1, 0)
+                    for sweep in range(sweeps):
+                        # the blocks of the joints at bodies whose held contacts changed (all at first)
+                        for j in range(lane, n_joints, wp.static(lanes)):
+                            if b_rel[s, j] + b_rel[s, j + 1] > 0:
+                                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
+                        if wp.static(coop):
+                            snake_sync(wp.static(lanes))
+                        if wp.static(profile):
+                            t_mark = tick(prof, s, lane, PH_GRAM, t_mark)
+                            if lane == 0:  # the solver's effort: sweeps (in all, and in this
+                                # substep), and rows each refactors
+                                prof[s, N_PHASES] = prof[s, N_PHASES] + wp.int64(1)
+                                prof[s, N_PHASES + 1] = prof[s, N_PHASES + 1] + wp.int64(bot - top + 1)
+                                col = N_PHASES + 2 + step * substeps + sub
+                                prof[s, col] = prof[s, col] + wp.int64(1)
+                        # each changed joint's own terms ...
+                        for j in range(t_lo + lane, t_hi + 1, wp.static(lanes)):
+                            m = j_mask[s, j]
+                            f = j_fix[s, j]
+                            af = mul_servo(j_d[s, j], f, 0)
+                            if j > 0:
+                                af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
+                                j_bm[s, j] = mask_rows_cols(j_b[s, j], j_mask[s, j - 1], m)
+                            if j < n_joints - 1:
+                                af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
+                            j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
+                            j_dm[s, j] = mask_sym(j_d[s, j], m)
+                        if wp.static(coop):
+                            snake_sync(wp.static(lanes))
+                        if wp.static(profile):
+                            t_mark = tick(prof, s, lane, PH_TERMS, t_mark)
+                        # ... then the two recursions towards the middle: step t < n_top eliminates
+                        # head-side joint top + t into its successor, the others tail-side joints
+                        # from bot down; lane 0 takes the head side, lane 1 the tail side (one thread
+                        # both, one after the other). One loop body for both sides keeps the kernel's
+                        # registers (ptxas, sm_90: 1,200 bytes of spill stores with a loop each, 748
+                        # with one).
+                        n_top = mid - top
+                        steps_t = end_steps(lane, wp.static(lanes), n_top, n_top + bot - mid)
+                        for t in range(steps_t[0], steps_t[1]):
+                            j = top + t
+                            nb = j - 1  # the neighbour already factored
+                            edge = j
+                            if t >= n_top:
+                                j = bot - (t - n_top)
+                                nb = j + 1
+                                edge = j + 1
+                            dm = j_dm[s, j]
+                            rhs = j_rhs[s, j]
+                            if nb >= 0 and nb < n_joints:
+                                cb = j_bm[s, edge]
+                                if t >= n_top:
+                                    cb = wp.transpose(cb)
+                                dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
+                            factor(j_l, j_y, s, j, dm, rhs)
+                        if wp.static(coop):
+                            snake_sync(wp.static(lanes))
+                        if wp.static(profile):
+                            t_mark = tick(prof, s, lane, PH_RECURSION, t_mark)
+                        if lane == 0:
+                            dm = j_dm[s, mid]
+                            rhs = j_rhs[s, mid]
+                            if mid > 0:
+                                dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, j_bm[s, mid], dm, rhs)
+                            if mid < n_joints - 1:
+                                dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
+                                                 wp.transpose(j_bm[s, mid + 1]), dm, rhs)
+                            factor(j_l, j_y, s, mid, dm, rhs)
+                            lam_mid = upper_solve(j_l[s, mid], j_y[s, mid])
+                            j_lam[s, mid] = lam_mid
+                            peak = servo_peak(0.0, lam_mid, j_kind[s, mid])
+                        if wp.static(coop):
+                            snake_sync(wp.static(lanes))
+                        if wp.static(profile):
+                            t_mark = tick(prof, s, lane, PH_MIDDLE, t_mark)
+                        # back substitution from the middle outwards: step u < mid solves head-side
+                        # joint mid - 1 - u, the others tail-side joints from mid + 1 on
+                        # (with the tracking servos' largest impulse, for the clamping below)
+                        if lane != 0:
+                            peak = 0.0
+                        steps_u = end_steps(lane, wp.static(lanes), mid, n_joints - 1)
+                        for u in range(steps_u[0], steps_u[1]):
+                            j = mid - 1 - u
+                            nb = j + 1  # the neighbour already solved, towards the middle
+                            edge = j + 1
+                            if u >= mid:
+                                j = u + 1
+                                nb = j - 1
+                                edge = j
+                            peak = servo_peak(peak,
+                                              back_solve(j_l, j_x, j_y, j_lam, s, j, edge,
+                                                         j_lam[s, nb]),
+                                              j_kind[s, j])
+                        if wp.static(coop):
+                            lane_peak[s, lane] = peak
+                            snake_sync(wp.static(lanes))
+                            peak = wp.max(lane_peak[s, 0], lane_peak[s, 1])  # the solving lanes
+                        if wp.static(profile):
+                            t_mark = tick(prof, s, lane, PH_BACK_SUBSTITUTION, t_mark)
+                        if sweep == sweeps - 1:
+                            break
+                        span = wp.vec3i(n_joints, -1, 0)
+                        # a contact that the joints would pull away from lets go; one whose
+                        # tangential reaction exceeds the static cone slides (dynamic friction:
+                        # velocity pass)
+                        for i in range(lane, n_seg, wp.static(lanes)):
+                            released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                            if b_f[s, 2 * i] > 0.0:
+                                pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                                lin = wp.vec3(pi[0], pi[1], pi[2])
+                                nrm = b_n[s, 2 * i]
+                                pn = wp.dot(lin, nrm)
+                                if pn > 0.0:
+                                    b_f[s, 2 * i] = 0.0
                                     b_f[s, 2 * i + 1] = 0.0
                                     released = 1
-                            if released != 0:
-                                held_inverse_mass(
-                                    b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
-                                )
-                                # the blocks of its joints change (the next sweep recomputes them)
-                                span = span_of(span, wp.max(i - 1, 0), wp.min(i, n_joints - 1))
-                        b_rel[s, i] = released
-                    # clamping every servo over its limit at once overshoots (with its neighbours
-                    # clamped too, most would then carry their joints past their targets): only
-                    # those at least halfway from the limit to the worst excess (of the solve, in
-                    # the back substitution) are clamped (3.8 -> 3.5 sweeps a substep; physics
-                    # README, "Fewer sweeps"). One division, not one a servo: it rounds
-                    # monotonically, so max(|lam|) / limit = max(|lam| / limit) exactly
-                    worst = wp.max(1.0, peak / lam_motor_max)
-                    clamp_at = lam_motor_max * 0.5 * (1.0 + worst)
-                    # the first solve holds every contact as sticking, which asks the servos for
-                    # more than the chain needs once the sliding ones let go: when the first check
-                    # releases a contact, the servo and limit rows wait for the next solve
-                    # (clamping them from that solve, most were freed again: 5.9 sweeps a
-                    # substep, 3.8 now; physics README, "Fewer sweeps")
-                    check_rows = int(1)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                    if wp.static(coop):
-                        snake_sync(wp.static(lanes))
-                    if sweep == 0:
-                        for i in range(n_seg):
-                            if b_rel[s, i] != 0:
-                                check_rows = 0
-                    # active set: motor torque limits, then angle limits of unpowered axes
-                    for j in range(lane, n_joints, wp.static(lanes)):
-                        changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                        if check_rows != 0:
-                            lam = j_lam[s, j]
-                            kind = j_kind[s, j]
-                            mask = j_mask[s, j]
-                            fix = j_fix[s, j]
-                            c = j_c[s, j]
-                            ang = j_ang[s, j]
-                            # the servo rows of J W J^T lambda: how far the solve moves each angle
-                            dc = servo_rows(j_d[s, j], lam, 0)
-                            if j > 0:
-                                dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
-                            if j < n_joints - 1:
-                                dc = dc + servo_rows(j_b[s, j + 1], j_lam[s, j + 1], 0)
-                            for k in range(2):
-                                row = 4 + k
-                                if kind[k] == KIND_MOTOR:
-                                    over = wp.abs(lam[row])
-                                    if over > lam_motor_max and over >= clamp_at:
-                                        kind[k] = KIND_FORCE
-                                        mask[row] = 0.0
-                                        fix[row] = wp.sign(lam[row]) * lam_motor_max
-                                        changed = 1
-                                elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
-                                    # full torque would carry the joint past its servo target
-                                    kind[k] = KIND_MOTOR
-                                    mask[row] = 1.0
-                                    fix[row] = 0.0
-                                    changed = 1
-                                elif kind[k] != KIND_LIMIT:
-                                    pred = ang[k] + dc[k]
-                                    if wp.abs(pred) > limit:
-                                        kind[k] = KIND_LIMIT
+                                elif b_f[s, 2 * i + 1] > 0.0:
+                                    ang_i = wp.vec3(pi[3], pi[4], pi[5])
+                                    rt = (
+                                        inv_m * (lin - nrm * pn)
+                                        + inv_i * wp.cross(ang_i, nrm * (-radius))
+                                    ) / w_tan
+                                    if wp.length(rt) > mu_s * (c_lam[s, b_ci[s, 2 * i]] - pn):
+                                        b_f[s, 2 * i + 1] = 0.0
+                                        released = 1
+                                if released != 0:
+                                    held_inverse_mass(
+                                        b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
+                                    )
+                                    # the blocks of its joints change (the next sweep recomputes them)
+                                    span = span_of(span, wp.max(i - 1, 0), wp.min(i, n_joints - 1))
+                            b_rel[s, i] = released
+                        # clamping every servo over its limit at once overshoots (with its neighbours
+                        # clamped too, most would then carry their joints past their targets): only
+                        # those at least halfway from the limit to the worst excess (of the solve, in
+                        # the back substitution) are clamped (3.8 -> 3.5 sweeps a substep; physics
+                        # README, "Fewer sweeps"). One division, not one a servo: it rounds
+                        # monotonically, so max(|lam|) / limit = max(|lam| / limit) exactly
+                        worst = wp.max(1.0, peak / lam_motor_max)
+                        clamp_at = lam_motor_max * 0.5 * (1.0 + worst)
+                        # the first solve holds every contact as sticking, which asks the servos for
+                        # more than the chain needs once the sliding ones let go: when the first check
+                        # releases a contact, the servo and limit rows wait for the next solve
+                        # (clamping them from that solve, most were freed again: 5.9 sweeps a
+                        # substep, 3.8 now; physics README, "Fewer sweeps")
+                        check_rows = int(1)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                        if wp.static(coop):
+                            snake_sync(wp.static(lanes))
+                        if sweep == 0:
+                            for i in range(n_seg):
+                                if b_rel[s, i] != 0:
+                                    check_rows = 0
+                        # active set: motor torque limits, then angle limits of unpowered axes
+                        for j in range(lane, n_joints, wp.static(lanes)):
+                            changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
+                            if check_rows != 0:
+                                lam = j_lam[s, j]
+                                kind = j_kind[s, j]
+                                mask = j_mask[s, j]
+                                fix = j_fix[s, j]
+                                c = j_c[s, j]
+                                ang = j_ang[s, j]
+                                # the servo rows of J W J^T lambda: how far the solve moves each angle
+                                dc = servo_rows(j_d[s, j], lam, 0)
+                                if j > 0:
+                                    dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
+                                if j < n_joints - 1:
+                                    dc = dc + servo_rows(j_b[s, j + 1], j_lam[s, j + 1], 0)
+                                for k in range(2):
+                                    row = 4 + k
+                                    if kind[k] == KIND_MOTOR:
+                                        over = wp.abs(lam[row])
+                                        if over > lam_motor_max and over >= clamp_at:
+                                            kind[k] = KIND_FORCE
+                                            mask[row] = 0.0
+                                            fix[row] = wp.sign(lam[row]) * lam_motor_max
+                                            changed = 1
+                                    elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
+                                        # full torque would carry the joint past its servo target
+                                        kind[k] = KIND_MOTOR
                                         mask[row] = 1.0
                                         fix[row] = 0.0
-                                        c[row] = ang[k] - wp.sign(pred) * limit
                                         changed = 1
-                                elif (lam[row] * (ang[k] - c[row]) > 0.0
-                                      and c[row] * (ang[k] - c[row])
-                                      < -LIMIT_PULL_MAX * limit * limit):
-                                    # a limit row that pulls its joint to the limit from
-                                    # far inside was set by an unsettled solve's prediction and
-                                    # would jerk the joint into the limit in one substep (0.63
-                                    # rad once, the chain then blew up: physics README, "Not
-                                    # done"): it holds the joint where it is instead, for the
-                                    # rest of the substep. (Letting it go to the servo made the
-                                    # joint free to pass the limit, or, caught again, to chatter;
-                                    # in the tunnel the walls then drove the chain to 3e5 J.)
-                                    changed = 1
-                                    c[row] = 0.0
-                            if changed != 0:
-                                j_kind[s, j] = kind
-                                j_mask[s, j] = mask
-                                j_fix[s, j] = fix
-                                j_c[s, j] = c
-                                # its rows touch its neighbours' too
-                                span = span_of(span, wp.max(j - 1, 0),
-                                               wp.min(j + 1, n_joints - 1))
-                    # which terms the next sweep recomputes (the span of every lane's changes) and
-                    # where it refactors from (that span and the middle)
+                                    elif kind[k] != KIND_LIMIT:
+                                        pred = ang[k] + dc[k]
+                                        if wp.abs(pred) > limit:
+                                            kind[k] = KIND_LIMIT
+                                            mask[row] = 1.0
+                                            fix[row] = 0.0
+                                            c[row] = ang[k] - wp.sign(pred) * limit
+                                            changed = 1
+                                    elif (lam[row] * (ang[k] - c[row]) > 0.0
+                                          and c[row] * (ang[k] - c[row])
+                                          < -LIMIT_PULL_MAX * limit * limit):
+                                        # a limit row that pulls its joint to the limit from
+                                        # far inside was set by an unsettled solve's prediction and
+                                        # would jerk the joint into the limit in one substep (0.63
+                                        # rad once, the chain then blew up: physics README, "Not
+                                        # done"): it holds the joint where it is instead, for the
+                                        # rest of the substep. (Letting it go to the servo made the
+                                        # joint free to pass the limit, or, caught again, to chatter;
+                                        # in the tunnel the walls then drove the chain to 3e5 J.)
+                                        changed = 1
+                                        c[row] = 0.0
+                                if changed != 0:
+                                    j_kind[s, j] = kind
+                                    j_mask[s, j] = mask
+                                    j_fix[s, j] = fix
+                                    j_c[s, j] = c
+                                    # its rows touch its neighbours' too
+                                    span = span_of(span, wp.max(j - 1, 0),
+                                                   wp.min(j + 1, n_joints - 1))
+                        # which terms the next sweep recomputes (the span of every lane's changes) and
+                        # where it refactors from (that span and the middle)
+                        if wp.static(coop):
+                            lane_span[s, lane] = span
+                            snake_sync(wp.static(lanes))
+                            for k in range(wp.static(lanes)):
+                                part = lane_span[s, k]
+                                if part[2] != 0:
+                                    span = span_of(span, part[0], part[1])
+                        if wp.static(profile):
+                            t_mark = tick(prof, s, lane, PH_ACTIVE_SET, t_mark)
+                        if span[2] == 0:
+                            break
+                        t_lo = span[0]
+                        t_hi = span[1]
+                        top = wp.min(t_lo, mid)
+                        bot = wp.max(t_hi, mid)
+                    for i in range(lane, n_seg, wp.static(lanes)):
+                        imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                        lin = wp.vec3(imp[0], imp[1], imp[2])
+                        ang_i = wp.vec3(imp[3], imp[4], imp[5])
+                        # a held contact takes the normal push of the joints: it adds to its normal
+                        # force
+                        if b_f[s, 2 * i] > 0.0:
+                            ci = b_ci[s, 2 * i]
+                            c_lam[s, ci] = c_lam[s, ci] + wp.max(-wp.dot(lin, b_n[s, 2 * i]), 0.0)
+                        la = b_la[s, i]
+                        xs[s, i] = xs[s, i] + b_ll[s, i] @ lin + la @ ang_i
+                        qs[s, i] = rotate_by(qs[s, i], wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
+                    if newton == 0:  # the servos: the first step's impulses
+                        for j in range(lane, n_joints, wp.static(lanes)):
+                            lam = j_lam[s, j]
+                            kind = j_kind[s, j]
+                            sat = wp.vec2(0.0, 0.0)
+                            for k in range(2):
+                                if kind[k] == KIND_FORCE:
+                                    sat[k] = wp.sign(lam[4 + k])
+                                if kind[k] == KIND_MOTOR or kind[k] == KIND_FORCE:
+                                    # the servo's impulse against its limit (above 1 only where the
+                                    # active set did not settle within its sweeps)
+                                    ratio = wp.abs(lam[4 + k]) / lam_motor_max
+                                    torque_worst = wp.max(torque_worst, ratio)
+                                    n_servo += 1.0
+                                    if ratio > 1.05:
+                                        servo_over += 1.0
+                            j_sat[s, j] = sat
                     if wp.static(coop):
-                        lane_span[s, lane] = span
                         snake_sync(wp.static(lanes))
-                        for k in range(wp.static(lanes)):
-                            part = lane_span[s, k]
-                            if part[2] != 0:
-                                span = span_of(span, part[0], part[1])
                     if wp.static(profile):
-                        t_mark = tick(prof, s, lane, PH_ACTIVE_SET, t_mark)
-                    if span[2] == 0:
-                        break
-                    t_lo = span[0]
-                    t_hi = span[1]
-                    top = wp.min(t_lo, mid)
-                    bot = wp.max(t_hi, mid)
-                for i in range(lane, n_seg, wp.static(lanes)):
-                    imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                    lin = wp.vec3(imp[0], imp[1], imp[2])
-                    ang_i = wp.vec3(imp[3], imp[4], imp[5])
-                    # a held contact takes the normal push of the joints: it adds to its normal
-                    # force
-                    if b_f[s, 2 * i] > 0.0:
-                        ci = b_ci[s, 2 * i]
-                        c_lam[s, ci] = c_lam[s, ci] + wp.max(-wp.dot(lin, b_n[s, 2 * i]), 0.0)
-                    la = b_la[s, i]
-                    xs[s, i] = xs[s, i] + b_ll[s, i] @ lin + la @ ang_i
-                    qs[s, i] = rotate_by(qs[s, i], wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
-                for j in range(lane, n_joints, wp.static(lanes)):
-                    lam = j_lam[s, j]
-                    kind = j_kind[s, j]
-                    sat = wp.vec2(0.0, 0.0)
-                    for k in range(2):
-                        if kind[k] == KIND_FORCE:
-                            sat[k] = wp.sign(lam[4 + k])
-                        if kind[k] == KIND_MOTOR or kind[k] == KIND_FORCE:
-                            # the servo's impulse against its limit (above 1 only where the
-                            # active set did not settle within its sweeps)
-                            ratio = wp.abs(lam[4 + k]) / lam_motor_max
-                            torque_worst = wp.max(torque_worst, ratio)
-                            n_servo += 1.0
-                            if ratio > 1.05:
-                                servo_over += 1.0
-                    j_sat[s, j] = sat
-                if wp.static(coop):
-                    snake_sync(wp.static(lanes))
-                if wp.static(profile):
-                    t_mark = tick(prof, s, lane, PH_APPLY, t_mark)
+                        t_mark = tick(prof, s, lane, PH_APPLY, t_mark)
+                    if newton == 0:
+                        past = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+                        for j in range(n_joints):  # every lane, after the barrier: the same
+                            a2 = joint_angles(qs[s, j], qs[s, j + 1])
+                            past = wp.max(past, wp.max(wp.abs(a2[0]), wp.abs(a2[1])) - limit)
+                        if past <= RESOLVE_EXCESS:
+                            break
 
                 # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and
                 # opposite

@@ -623,21 +623,20 @@ def test_joints_pressed_against_the_tunnel_walls_keep_their_limits():
 
 
 #: evolved by ``bench/adversary.py --harm excess --scene tunnel --generations 20`` against
-#: 5439e5d (run 0): 115 mrad past a limit at a substep's end
+#: 5439e5d (run 0): 115 mrad past a limit at a substep's end, before the second Newton step
 WEDGE_ADVERSARY = (
     "(/ (- (sin (- (- 1.4 1.5708) segment_id)) (cos (- (+ time segment_id)))) (nop (cos (* time "
     "segment_id)))) ; (* (- (nop (nop (sqr time)))) (+ (sqrt time) (+ (sqr time) (/ 0.7 0.0))))")
 
 
-@pytest.mark.xfail(strict=True, reason="open: a tail wedged across the tunnel, one Newton step "
-                   "a substep (physics README, 'Not done')")
 def test_a_tail_wedged_across_the_tunnel_keeps_its_joint_limits():
     """The tunnel is 1.2 diameters wide, so two touching spheres jam it once their link turns
     11.5 degrees from its axis. This gait bends the tail's last joint to its horizontal limit
     with spheres 13 and 14 held and sticking against opposite walls: the solve's attachment
     impulses are ~100x the usual, and its one linearised step, which holds the joint at the
-    limit to first order, leaves it 115 mrad past (a printing build: step 2, substep 12). At
-    40 substeps the same gait keeps within 3.1 mrad."""
+    limit to first order, left it 115 mrad past (a printing build: step 2, substep 12). A second
+    Newton step of the hard rows where the first leaves a joint past ``RESOLVE_EXCESS`` brings
+    it to 33 mrad (40 substeps: 3.1)."""
     from snakewarp.controller import angle_table
 
     snake = SnakeConfig()
