@@ -633,6 +633,17 @@ def joint_angles(qa: wp.quat, qb: wp.quat) -> wp.vec2:
 
 
 @wp.func
+def past_limit(qa: wp.quat, qb: wp.quat, tan_lim: float) -> int:
+    """1 if either Cardan angle of ``joint_angles`` is past the angle whose tangent is
+    ``tan_lim`` (< pi/2), else 0: the same test without the arctangents."""
+    d = wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
+    flat2 = d[0] * d[0] + d[1] * d[1]
+    if d[0] <= 0.0 or wp.abs(d[1]) > tan_lim * d[0] or d[2] * d[2] > tan_lim * tan_lim * flat2:
+        return 1
+    return 0
+
+
+@wp.func
 def joint_stops(
     qs: wp.array2d(dtype=wp.quat),
     ws: wp.array2d(dtype=wp.vec3),
@@ -964,6 +975,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         w_tan = inv_m + radius * radius * inv_i
         lam_motor_max = tau_max * h * h
         rest_v = 2.0 * gravity * h  # below this approach speed contacts do not bounce
+        tan_resolve = wp.tan(wp.min(limit + RESOLVE_EXCESS, 1.57))  # past_limit: a second step
         two_r = 2.0 * radius
 
         for i in range(lane, n_seg, wp.static(lanes)):
@@ -1395,11 +1407,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_APPLY, t_mark)
                     if newton == 0:
-                        past = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
+                        past = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                         for j in range(n_joints):  # every lane, after the barrier: the same
-                            a2 = joint_angles(qs[s, j], qs[s, j + 1])
-                            past = wp.max(past, wp.max(wp.abs(a2[0]), wp.abs(a2[1])) - limit)
-                        if past <= RESOLVE_EXCESS:
+                            past = past + past_limit(qs[s, j], qs[s, j + 1], tan_resolve)
+                        if past == 0:
                             break
 
                 # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and
