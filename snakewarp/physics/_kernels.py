@@ -1091,9 +1091,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 c[4 + k] = ang[k] - target[k]
                                 if sat[k] != 0.0 and sub > 0:
                                     # saturated in the last substep of this control step: start
-                                    # from full torque (not after the desired angle has changed:
-                                    # from a wrong guess there the active set could settle on a
-                                    # wrong set, 3 of 1,024 high-frequency bang-bang tables ran away)
+                                    # from full torque (not after the desired angle has
+                                    # changed: from a wrong guess there the active set could
+                                    # settle on a wrong set, 3 of 1,024 high-frequency bang-bang
+                                    # tables ran away)
                                     kind[k] = KIND_FORCE
                                     fix[4 + k] = sat[k] * lam_motor_max
                                 else:
@@ -1124,7 +1125,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     for i in range(lane, n_seg, wp.static(lanes)):
                         if mu_s > 0.0:
                             b_f[s, 2 * i + 1] = b_f[s, 2 * i]
-                        held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan)
+                        held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i,
+                                          w_tan)
                         b_rel[s, i] = 1  # every joint's blocks are new
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
@@ -1145,7 +1147,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     peak = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
                     span = wp.vec3i(n_joints, -1, 0)
                     for sweep in range(sweeps):
-                        # the blocks of the joints at bodies whose held contacts changed (all at first)
+                        # the blocks of the joints at bodies whose held contacts changed (all at
+                        # first)
                         for j in range(lane, n_joints, wp.static(lanes)):
                             if b_rel[s, j] + b_rel[s, j + 1] > 0:
                                 chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
@@ -1156,7 +1159,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             if lane == 0:  # the solver's effort: sweeps (in all, and in this
                                 # substep), and rows each refactors
                                 prof[s, N_PHASES] = prof[s, N_PHASES] + wp.int64(1)
-                                prof[s, N_PHASES + 1] = prof[s, N_PHASES + 1] + wp.int64(bot - top + 1)
+                                prof[s, N_PHASES + 1] = (prof[s, N_PHASES + 1]
+                                                         + wp.int64(bot - top + 1))
                                 col = N_PHASES + 2 + step * substeps + sub
                                 prof[s, col] = prof[s, col] + wp.int64(1)
                         # each changed joint's own terms ...
@@ -1175,12 +1179,12 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
                             t_mark = tick(prof, s, lane, PH_TERMS, t_mark)
-                        # ... then the two recursions towards the middle: step t < n_top eliminates
-                        # head-side joint top + t into its successor, the others tail-side joints
-                        # from bot down; lane 0 takes the head side, lane 1 the tail side (one thread
-                        # both, one after the other). One loop body for both sides keeps the kernel's
-                        # registers (ptxas, sm_90: 1,200 bytes of spill stores with a loop each, 748
-                        # with one).
+                        # ... then the two recursions towards the middle: step t < n_top
+                        # eliminates head-side joint top + t into its successor, the others
+                        # tail-side joints from bot down; lane 0 takes the head side, lane 1 the
+                        # tail side (one thread both, one after the other). One loop body for both
+                        # sides keeps the kernel's registers (ptxas, sm_90: 1,200 bytes of spill
+                        # stores with a loop each, 748 with one).
                         n_top = mid - top
                         steps_t = end_steps(lane, wp.static(lanes), n_top, n_top + bot - mid)
                         for t in range(steps_t[0], steps_t[1]):
@@ -1207,7 +1211,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             dm = j_dm[s, mid]
                             rhs = j_rhs[s, mid]
                             if mid > 0:
-                                dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, j_bm[s, mid], dm, rhs)
+                                dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, j_bm[s, mid], dm,
+                                                 rhs)
                             if mid < n_joints - 1:
                                 dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
                                                  wp.transpose(j_bm[s, mid + 1]), dm, rhs)
@@ -1271,24 +1276,27 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                         released = 1
                                 if released != 0:
                                     held_inverse_mass(
-                                        b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i, w_tan
+                                        b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i,
+                                        w_tan
                                     )
-                                    # the blocks of its joints change (the next sweep recomputes them)
+                                    # the blocks of its joints change (the next sweep recomputes
+                                    # them)
                                     span = span_of(span, wp.max(i - 1, 0), wp.min(i, n_joints - 1))
                             b_rel[s, i] = released
-                        # clamping every servo over its limit at once overshoots (with its neighbours
-                        # clamped too, most would then carry their joints past their targets): only
-                        # those at least halfway from the limit to the worst excess (of the solve, in
-                        # the back substitution) are clamped (3.8 -> 3.5 sweeps a substep; physics
-                        # README, "Fewer sweeps"). One division, not one a servo: it rounds
-                        # monotonically, so max(|lam|) / limit = max(|lam| / limit) exactly
+                        # clamping every servo over its limit at once overshoots (with its
+                        # neighbours clamped too, most would then carry their joints past their
+                        # targets): only those at least halfway from the limit to the worst excess
+                        # (of the solve, in the back substitution) are clamped (3.8 -> 3.5 sweeps a
+                        # substep; physics README, "Fewer sweeps"). One division, not one a servo:
+                        # it rounds monotonically, so max(|lam|) / limit = max(|lam| / limit)
+                        # exactly
                         worst = wp.max(1.0, peak / lam_motor_max)
                         clamp_at = lam_motor_max * 0.5 * (1.0 + worst)
-                        # the first solve holds every contact as sticking, which asks the servos for
-                        # more than the chain needs once the sliding ones let go: when the first check
-                        # releases a contact, the servo and limit rows wait for the next solve
-                        # (clamping them from that solve, most were freed again: 5.9 sweeps a
-                        # substep, 3.8 now; physics README, "Fewer sweeps")
+                        # the first solve holds every contact as sticking, which asks the servos
+                        # for more than the chain needs once the sliding ones let go: when the
+                        # first check releases a contact, the servo and limit rows wait for the
+                        # next solve (clamping them from that solve, most were freed again: 5.9
+                        # sweeps a substep, 3.8 now; physics README, "Fewer sweeps")
                         check_rows = int(1)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
@@ -1306,7 +1314,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 fix = j_fix[s, j]
                                 c = j_c[s, j]
                                 ang = j_ang[s, j]
-                                # the servo rows of J W J^T lambda: how far the solve moves each angle
+                                # the servo rows of J W J^T lambda: how far the solve moves each
+                                # angle
                                 dc = servo_rows(j_d[s, j], lam, 0)
                                 if j > 0:
                                     dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
@@ -1321,7 +1330,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                             mask[row] = 0.0
                                             fix[row] = wp.sign(lam[row]) * lam_motor_max
                                             changed = 1
-                                    elif kind[k] == KIND_FORCE and fix[row] * (c[row] + dc[k]) > 0.0:
+                                    elif (kind[k] == KIND_FORCE
+                                          and fix[row] * (c[row] + dc[k]) > 0.0):
                                         # full torque would carry the joint past its servo target
                                         kind[k] = KIND_MOTOR
                                         mask[row] = 1.0
@@ -1339,13 +1349,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                           and c[row] * (ang[k] - c[row])
                                           < -LIMIT_PULL_MAX * limit * limit):
                                         # a limit row that pulls its joint to the limit from
-                                        # far inside was set by an unsettled solve's prediction and
-                                        # would jerk the joint into the limit in one substep (0.63
-                                        # rad once, the chain then blew up: physics README, "Not
-                                        # done"): it holds the joint where it is instead, for the
-                                        # rest of the substep. (Letting it go to the servo made the
-                                        # joint free to pass the limit, or, caught again, to chatter;
-                                        # in the tunnel the walls then drove the chain to 3e5 J.)
+                                        # far inside was set by an unsettled solve's prediction
+                                        # and would jerk the joint into the limit in one substep
+                                        # (0.63 rad once, the chain then blew up: physics README,
+                                        # "Not done"): it holds the joint where it is instead,
+                                        # for the rest of the substep. (Letting it go to the
+                                        # servo made the joint free to pass the limit, or,
+                                        # caught again, to chatter; in the tunnel the walls then
+                                        # drove the chain to 3e5 J.)
                                         changed = 1
                                         c[row] = 0.0
                                 if changed != 0:
@@ -1356,8 +1367,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     # its rows touch its neighbours' too
                                     span = span_of(span, wp.max(j - 1, 0),
                                                    wp.min(j + 1, n_joints - 1))
-                        # which terms the next sweep recomputes (the span of every lane's changes) and
-                        # where it refactors from (that span and the middle)
+                        # which terms the next sweep recomputes (the span of every lane's
+                        # changes) and where it refactors from (that span and the middle)
                         if wp.static(coop):
                             lane_span[s, lane] = span
                             snake_sync(wp.static(lanes))
