@@ -108,11 +108,17 @@ N_PHASES = wp.constant(len(PHASES))
 
 
 @wp.func
+def chain_axis_in(qa: wp.quat, qb: wp.quat) -> wp.vec3:
+    """Body b's chain axis (its local x) in body a's frame: R_a^T R_b x, unit."""
+    return wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
+
+
+@wp.func
 def cardan_angles(qa: wp.quat, qb: wp.quat) -> wp.vec3:
     """(horizontal h, vertical v, twist) with R_a^T R_b = Rz(h) Ry(v) Rx(twist)."""
     ez = wp.vec3(0.0, 0.0, 1.0)
     u1 = wp.quat_rotate(qa, ez)
-    d = wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
+    d = chain_axis_in(qa, qb)
     tw = wp.atan2(
         wp.dot(u1, wp.quat_rotate(qb, wp.vec3(0.0, 1.0, 0.0))), wp.dot(u1, wp.quat_rotate(qb, ez))
     )
@@ -628,7 +634,7 @@ def rotate_by(q: wp.quat, dtheta: wp.vec3) -> wp.quat:
 @wp.func
 def joint_angles(qa: wp.quat, qb: wp.quat) -> wp.vec2:
     """(horizontal, vertical) Cardan angles of the relative rotation R_a^T R_b = Rz(h) Ry(v)."""
-    d = wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
+    d = chain_axis_in(qa, qb)
     return wp.vec2(wp.atan2(d[1], d[0]), wp.atan2(-d[2], wp.sqrt(d[0] * d[0] + d[1] * d[1])))
 
 
@@ -636,7 +642,7 @@ def joint_angles(qa: wp.quat, qb: wp.quat) -> wp.vec2:
 def past_limit(qa: wp.quat, qb: wp.quat, tan_lim: float) -> int:
     """1 if either Cardan angle of ``joint_angles`` is past the angle whose tangent is
     ``tan_lim`` (< pi/2), else 0: the same test without the arctangents."""
-    d = wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
+    d = chain_axis_in(qa, qb)
     flat2 = d[0] * d[0] + d[1] * d[1]
     if d[0] <= 0.0 or wp.abs(d[1]) > tan_lim * d[0] or d[2] * d[2] > tan_lim * tan_lim * flat2:
         return 1
