@@ -666,14 +666,17 @@ def joint_stops(
     substep (two held, sticking spheres closing a gap) left a spin that carried the next
     prediction up to 0.8 rad past the limit, more than one linearised limit row pulls back.
     Head to tail, once (Gauss-Seidel); a joint whose angles the rate cannot reach the limit
-    from is skipped (|gradient| <= 11, ``cardan_rows``)."""
+    from is skipped (|gradient| <= 11, ``cardan_rows``; tested as ``past_limit``, without
+    arctangents)."""
     for j in range(n_seg - 1):
         qa = qs[s, j]
         qb = qs[s, j + 1]
         wrel = ws[s, j + 1] - ws[s, j]
-        ang = joint_angles(qa, qb)
         reach = 11.0 * wp.length(wrel) * h
-        if wp.abs(ang[0]) + reach > limit or wp.abs(ang[1]) + reach > limit:
+        near = 1
+        if reach < limit:
+            near = past_limit(qa, qb, wp.tan(limit - reach))
+        if near == 1:
             ang3 = cardan_angles(qa, qb)
             g = cardan_rows(qa, ang3)
             for k in range(2):
