@@ -83,6 +83,8 @@ CATCH_DEPTH = wp.constant(0.05)
 #: a joint the joint solve leaves further past its limit than this (rad) is solved again: the
 #: reference gaits' tolerance (a wedge in the tunnel reached 115 mrad with one step, 33 with two)
 RESOLVE_EXCESS = wp.constant(0.02)
+#: how often the catch and the self contacts' push take turns at most in a substep
+CATCH_ROUNDS = wp.constant(2)
 COMPLIANCE = wp.constant(1.0e-3)
 ONES6 = wp.constant(wp.spatial_vector(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
 #: phases of a substep (and the control-step diagnostics) that
@@ -595,6 +597,49 @@ def push_out_static(
                 static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam, c_pen,
                                c_vn, s, i, nc, wp.vec3(bc[0], bc[1], bc[2]), pen, radius, mass)
                 nc += 1
+    return nc
+
+
+@wp.func
+def push_apart_self(
+    xs: wp.array2d(dtype=wp.vec3),
+    vs: wp.array2d(dtype=wp.vec3),
+    ws: wp.array2d(dtype=wp.vec3),
+    c_a: wp.array2d(dtype=int),
+    c_b: wp.array2d(dtype=int),
+    c_n: wp.array2d(dtype=wp.vec3),
+    c_lam: wp.array2d(dtype=float),
+    c_pen: wp.array2d(dtype=float),
+    c_vn: wp.array2d(dtype=float),
+    s: int,
+    n_seg: int,
+    nc: int,
+    cap: int,
+    radius: float,
+    mass: float,
+) -> int:
+    """Every overlapping pair of non-adjacent segments (|i - k| >= 3) of snake ``s`` pushed
+    apart, equal and opposite (momentum kept), in order (Gauss-Seidel), and recorded as
+    contacts ``nc``, ``nc + 1``, ... (at most ``cap``); returns the new count."""
+    two_r = 2.0 * radius
+    for i in range(n_seg):
+        for k in range(i + 3, n_seg):
+            xa = xs[s, i]
+            xb = xs[s, k]
+            dlt = xa - xb
+            d2 = wp.dot(dlt, dlt)
+            if d2 < two_r * two_r and d2 > 1.0e-12 and nc < cap:
+                d = wp.sqrt(d2)
+                n = dlt / d
+                pen = two_r - d
+                ra = n * (-radius)
+                rb = n * radius
+                vrel = (vs[s, i] + wp.cross(ws[s, i], ra)) - (vs[s, k] + wp.cross(ws[s, k], rb))
+                record_contact(c_a, c_b, c_n, c_lam, c_pen, c_vn, s, nc, i, k, n,
+                               pen * 0.5 * mass, pen, wp.dot(vrel, n))
+                nc += 1
+                xs[s, i] = xa + n * (0.5 * pen)
+                xs[s, k] = xb - n * (0.5 * pen)
     return nc
 
 
@@ -1436,27 +1481,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and
                 # opposite
                 if lane == 0:
-                    for i in range(n_seg):
-                        for k in range(i + 3, n_seg):
-                            xa = xs[s, i]
-                            xb = xs[s, k]
-                            dlt = xa - xb
-                            d2 = wp.dot(dlt, dlt)
-                            if d2 < two_r * two_r and d2 > 1.0e-12 and nc < cap:
-                                d = wp.sqrt(d2)
-                                n = dlt / d
-                                pen = two_r - d
-                                ra = n * (-radius)
-                                rb = n * radius
-                                lam_n = pen * 0.5 * mass
-                                vrel = (vs[s, i] + wp.cross(ws[s, i], ra)) - (
-                                    vs[s, k] + wp.cross(ws[s, k], rb)
-                                )
-                                record_contact(c_a, c_b, c_n, c_lam, c_pen, c_vn, s, nc, i, k, n,
-                                               lam_n, pen, wp.dot(vrel, n))
-                                nc += 1
-                                xs[s, i] = xa + n * (0.5 * pen)
-                                xs[s, k] = xb - n * (0.5 * pen)
+                    nc = push_apart_self(xs, vs, ws, c_a, c_b, c_n, c_lam, c_pen, c_vn, s, n_seg,
+                                         nc, cap, radius, mass)
                     # ground catch: a sphere the joints or the self contacts drove deeper than
                     # CATCH_DEPTH radii into the ground in this substep (not, or no longer, held
                     # by a ground contact) is lifted back to that depth, as a contact (friction
@@ -1464,11 +1490,21 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     # void, the slots serve the joint solve); the next contact pass does the rest
                     # (and the same for the boxes near the chain, whose walls can trap a sphere the
                     # joints press into them: the tunnel's reached 7.7 mm)
-                    lo, hi = chain_bounds(xs, s, n_seg, radius)
-                    nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
-                                         c_pen, c_vn, box_lo, box_hi, n_boxes, s, n_seg, nc, cap,
-                                         lo, hi, radius * (1.0 - CATCH_DEPTH),
-                                         radius * CATCH_DEPTH, radius, mass)
+                    # A sphere the catch moves may be pushed into another segment (a coil the
+                    # tunnel's walls press together: 8.95 mm): the self contacts are pushed apart
+                    # again, and the catch repeated, CATCH_ROUNDS times at most
+                    for catch_round in range(CATCH_ROUNDS):
+                        lo, hi = chain_bounds(xs, s, n_seg, radius)
+                        caught = nc
+                        nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n,
+                                             c_lam, c_pen, c_vn, box_lo, box_hi, n_boxes, s,
+                                             n_seg, nc, cap, lo, hi,
+                                             radius * (1.0 - CATCH_DEPTH),
+                                             radius * CATCH_DEPTH, radius, mass)
+                        if nc == caught:
+                            break
+                        nc = push_apart_self(xs, vs, ws, c_a, c_b, c_n, c_lam, c_pen, c_vn, s,
+                                             n_seg, nc, cap, radius, mass)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):

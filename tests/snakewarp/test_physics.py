@@ -645,6 +645,24 @@ def test_a_tail_wedged_across_the_tunnel_keeps_its_joint_limits():
     assert r.max_joint_excess_rad[0] < JOINT_EXCESS_RAD, r.max_joint_excess_rad
 
 
+COIL_ADVERSARY = (
+    "(+ (/ (sin (/ segment_id 1.0)) (nop (* 1.5708 1.5708))) (- (sqr (sqrt segment_id)))) ; "
+    "(* (* (nop 3.1416) (/ 1.5708 segment_id)) (sin (sqrt 0.5)))")
+
+
+def test_a_coil_the_tunnel_walls_press_keeps_its_segments_apart():
+    """The overlap adversary in the tunnel (fourteenth session) found a constant curl whose coil
+    rises against a wall's top edge: the catch pushed sphere 11 out of the wall and back into
+    sphere 4, 8.95 mm deep at a substep's end (step 16). The self contacts are now pushed
+    apart again after the catch, which then runs once more (``CATCH_ROUNDS``): 3.15 mm."""
+    from snakewarp.controller import angle_table
+
+    snake = SnakeConfig()
+    tab = angle_table([COIL_ADVERSARY], snake)[:, :17]
+    r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
+    assert r.max_penetration_m[0] < PENETRATION_M, r.max_penetration_m
+
+
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
     """Constant limit poses with every vertical axis at -limit stand as an upright arc. With
     freely rolling spheres a few of them roll on like a wheel over the flat floor; which ones
