@@ -29,6 +29,8 @@ simulation with extended position based dynamics", with the joint projection don
    joint limits) are pushed apart, equal and opposite, and recorded; then a sphere that ends
    up deeper than ``CATCH_DEPTH`` radii in the ground or a box (driven there within the
    substep, after the contact pass) is pushed back to that depth and recorded as a contact;
+   where the catch moved a sphere, the self contacts are pushed apart again and the catch
+   repeated (``CATCH_ROUNDS`` at most);
 5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
    normal force of the push-out plus the joints' push) and restitution, removing only the
    separation speed that the push-outs themselves created; then the joint stops
