@@ -21,6 +21,7 @@
 #                                    # bit-identity, throughput beside MuJoCo Warp at 2,000
 #   bash bench/device_run.sh ab+check  # both, most important first (~7 min)
 #   bash bench/device_run.sh quick     # ab+check without MuJoCo Warp (no .wpdev/4 to carry)
+#   bash bench/device_run.sh brief     # check, then one round of ab at 200 and 2,000 (~4 min)
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -140,5 +141,6 @@ case "${1:-all}" in
   check) compile_all; check; beside_mujoco_warp ;;
   ab+check) compile_all; ab; check; ab_largest; beside_mujoco_warp ;;
   quick) compile_all; ab; check; ab_largest ;;
+  brief) compile_all; check; ROUNDS=1 ab ;;
 esac
 cat "$OUT/log.txt"
