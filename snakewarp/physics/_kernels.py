@@ -24,7 +24,8 @@ simulation with extended position based dynamics", with the joint projection don
    check that lets contacts go leaves the servo rows for the next one; a check clamps only the
    servos at least halfway from their limit to the worst one). Where that Newton step leaves
    a joint more than ``RESOLVE_EXCESS`` past its limit, a second one solves the hard rows alone
-   (attachment, twist, limits) from where the first ended;
+   (attachment, twist, limits) from where the first ended, as a correction of positions that
+   moves the previous positions too (no velocity);
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
    joint limits) are pushed apart, equal and opposite, and recorded; then a sphere that ends
    up deeper than ``CATCH_DEPTH`` radii in the ground or a box (driven there within the
@@ -1452,6 +1453,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         la = b_la[s, i]
                         xs[s, i] = xs[s, i] + b_ll[s, i] @ lin + la @ ang_i
                         qs[s, i] = rotate_by(qs[s, i], wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
+                        if newton == 1:  # a correction of the first step, not motion: the
+                            # previous positions move with it (the velocity stays the first's)
+                            xps[s, i] = xps[s, i] + b_ll[s, i] @ lin + la @ ang_i
+                            qps[s, i] = rotate_by(qps[s, i],
+                                                  wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
                     if newton == 0:  # the servos: the first step's impulses
                         for j in range(lane, n_joints, wp.static(lanes)):
                             lam = j_lam[s, j]

@@ -635,8 +635,9 @@ def test_a_tail_wedged_across_the_tunnel_keeps_its_joint_limits():
     with spheres 13 and 14 held and sticking against opposite walls: the solve's attachment
     impulses are ~100x the usual, and its one linearised step, which holds the joint at the
     limit to first order, left it 115 mrad past (a printing build: step 2, substep 12). A second
-    Newton step of the hard rows where the first leaves a joint past ``RESOLVE_EXCESS`` brings
-    it to 33 mrad (40 substeps: 3.1)."""
+    Newton step of the hard rows where the first leaves a joint past ``RESOLVE_EXCESS`` brought
+    it to 33 mrad (40 substeps: 3.1), and 6.4 since that step moves the bodies' previous
+    positions too (its correction leaves no spin to carry the joint on)."""
     from snakewarp.controller import angle_table
 
     snake = SnakeConfig()
@@ -661,6 +662,27 @@ def test_a_coil_the_tunnel_walls_press_keeps_its_segments_apart():
     tab = angle_table([COIL_ADVERSARY], snake)[:, :17]
     r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
     assert r.max_penetration_m[0] < PENETRATION_M, r.max_penetration_m
+
+
+FLING_ADVERSARY = (
+    "(nop (sqr (* 1.5708 time))) ; (/ (- (- (+ 0.9 1.5708) (/ segment_id time))) (/ (* (/ 1.5708 "
+    "1.6) (sqrt segment_id)) (cos (nop time))))")
+
+
+def test_the_second_newton_step_corrects_positions_without_flinging_the_chain():
+    """The energy adversary in the tunnel (fourteenth session) found a gait whose spheres 4 and 5
+    jam against opposite walls: at step 93 the second Newton step (a joint left past its limit)
+    moved the head-side spheres up to 19 mm in one substep, and as velocity that flung the chain
+    into the air with 33 J more (9.7 m/s, 22.8 J; 2.7 m/s and 11.7 J at 40 and 80 substeps).
+    The second step corrects the first's linearisation, so it now moves the bodies' previous
+    positions with them: a correction of positions, not motion (11.7 J, 3.4 m/s)."""
+    from snakewarp.controller import angle_table
+
+    snake = SnakeConfig()
+    tab = angle_table([FLING_ADVERSARY], snake)[:, :96]
+    r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
+    assert r.max_speed_m_s[0] < 5.0, r.max_speed_m_s
+    assert r.energy_j.max() < 15.0, r.energy_j.max()
 
 
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
