@@ -84,7 +84,8 @@ LIMIT_PULL_MAX = wp.constant(0.25)
 #: reference gaits reach 0.94 mm, extreme tables reached 5.07 without it, the tunnel's walls 7.7)
 CATCH_DEPTH = wp.constant(0.05)
 #: a joint the joint solve leaves further past its limit than this (rad) is solved again: the
-#: reference gaits' tolerance (a wedge in the tunnel reached 115 mrad with one step, 33 with two)
+#: reference gaits' tolerance (a wedge in the tunnel reached 115 mrad with one step, 33 with two,
+#: 6.4 since the second moves the previous positions too)
 RESOLVE_EXCESS = wp.constant(0.02)
 #: how often the catch and the self contacts' push take turns at most in a substep
 CATCH_ROUNDS = wp.constant(2)
@@ -1451,13 +1452,15 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             ci = b_ci[s, 2 * i]
                             c_lam[s, ci] = c_lam[s, ci] + wp.max(-wp.dot(lin, b_n[s, 2 * i]), 0.0)
                         la = b_la[s, i]
-                        xs[s, i] = xs[s, i] + b_ll[s, i] @ lin + la @ ang_i
-                        qs[s, i] = rotate_by(qs[s, i], wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
+                        dx_lin = b_ll[s, i] @ lin
+                        dx_ang = la @ ang_i
+                        dtheta = wp.transpose(la) @ lin + b_aa[s, i] @ ang_i
+                        xs[s, i] = xs[s, i] + dx_lin + dx_ang
+                        qs[s, i] = rotate_by(qs[s, i], dtheta)
                         if newton == 1:  # a correction of the first step, not motion: the
                             # previous positions move with it (the velocity stays the first's)
-                            xps[s, i] = xps[s, i] + b_ll[s, i] @ lin + la @ ang_i
-                            qps[s, i] = rotate_by(qps[s, i],
-                                                  wp.transpose(la) @ lin + b_aa[s, i] @ ang_i)
+                            xps[s, i] = xps[s, i] + dx_lin + dx_ang
+                            qps[s, i] = rotate_by(qps[s, i], dtheta)
                     if newton == 0:  # the servos: the first step's impulses
                         for j in range(lane, n_joints, wp.static(lanes)):
                             lam = j_lam[s, j]
