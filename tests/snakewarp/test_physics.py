@@ -629,6 +629,15 @@ WEDGE_ADVERSARY = (
     "segment_id)))) ; (* (- (nop (nop (sqr time)))) (+ (sqrt time) (+ (sqr time) (/ 0.7 0.0))))")
 
 
+def _audited_in_the_tunnel(phenotype: str, steps: int | None = None):
+    """One genotype's audited trial (its first ``steps`` control steps) in the tunnel."""
+    from snakewarp.controller import angle_table
+
+    snake = SnakeConfig()
+    tab = angle_table([phenotype], snake)[:, :steps]
+    return simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
+
+
 def test_a_tail_wedged_across_the_tunnel_keeps_its_joint_limits():
     """The tunnel is 1.2 diameters wide, so two touching spheres jam it once their link turns
     11.5 degrees from its axis. This gait bends the tail's last joint to its horizontal limit
@@ -638,11 +647,7 @@ def test_a_tail_wedged_across_the_tunnel_keeps_its_joint_limits():
     Newton step of the hard rows where the first leaves a joint past ``RESOLVE_EXCESS`` brought
     it to 33 mrad (40 substeps: 3.1), and 6.4 since that step moves the bodies' previous
     positions too (its correction leaves no spin to carry the joint on)."""
-    from snakewarp.controller import angle_table
-
-    snake = SnakeConfig()
-    r = simulate(angle_table([WEDGE_ADVERSARY], snake), snake, scene=Scene.tunnel(snake),
-                 audit=True)
+    r = _audited_in_the_tunnel(WEDGE_ADVERSARY)
     assert r.max_joint_excess_rad[0] < JOINT_EXCESS_RAD, r.max_joint_excess_rad
 
 
@@ -656,11 +661,7 @@ def test_a_coil_the_tunnel_walls_press_keeps_its_segments_apart():
     rises against a wall's top edge: the catch pushed sphere 11 out of the wall and back into
     sphere 4, 8.95 mm deep at a substep's end (step 16). The self contacts are now pushed
     apart again after the catch, which then runs once more (``CATCH_ROUNDS``): 3.15 mm."""
-    from snakewarp.controller import angle_table
-
-    snake = SnakeConfig()
-    tab = angle_table([COIL_ADVERSARY], snake)[:, :17]
-    r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
+    r = _audited_in_the_tunnel(COIL_ADVERSARY, steps=17)
     assert r.max_penetration_m[0] < PENETRATION_M, r.max_penetration_m
 
 
@@ -676,11 +677,7 @@ def test_the_second_newton_step_corrects_positions_without_flinging_the_chain():
     into the air with 33 J more (9.7 m/s, 22.8 J; 2.7 m/s and 11.7 J at 40 and 80 substeps).
     The second step corrects the first's linearisation, so it now moves the bodies' previous
     positions with them: a correction of positions, not motion (11.7 J, 3.4 m/s)."""
-    from snakewarp.controller import angle_table
-
-    snake = SnakeConfig()
-    tab = angle_table([FLING_ADVERSARY], snake)[:, :96]
-    r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
+    r = _audited_in_the_tunnel(FLING_ADVERSARY, steps=96)
     assert r.max_speed_m_s[0] < 5.0, r.max_speed_m_s
     assert r.energy_j.max() < 15.0, r.energy_j.max()
 
