@@ -388,7 +388,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
         *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
         (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
-        (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i),
+        (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i), (1, int),
     ]
     prof_cols = len(PHASES) + 2 + steps * snake.substeps  # int64 counters of the profiled kernel
     per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (

@@ -380,20 +380,27 @@ def test_lanes_sharing_a_snake_give_bit_identical_results(monkeypatch, lanes):
     the same operations as one thread per snake. Warp's CPU blocks run a block's lanes one after
     another between barriers, so a phase that read what another lane had not yet written would
     differ here. Bang-bang, random and non-finite tables in the challenging scene (boxes, walls,
-    stairs: held contacts and releases), one actuator dead: every phase of the solver runs."""
+    stairs: held contacts and releases), one actuator dead, and a coil jammed in the tunnel (the
+    catch in the solve and the second Newton step): every phase of the solver runs."""
     import warp as wp
 
+    from snakewarp.controller import angle_table
+
     snake = SnakeConfig(n_steps=25)
-    tab = _extreme_tables(snake, np.random.default_rng(11), 4)
-    tab = np.concatenate([tab, _sidewinding(snake, 1.0, steps=25)[None]])
-    scene = Scene.challenging(snake, seed=2)
-    one = simulate(tab, snake, scene=scene, dead_joints=(5,), record="segments")
-    monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
-    shared = simulate(tab, snake, scene=scene, dead_joints=(5,), record="segments", lanes=lanes)
-    for field in ("segments", "energy_j", "max_penetration_m", "max_joint_excess_rad",
-                  "max_speed_m_s", "max_torque_ratio", "over_torque_share"):
-        assert np.array_equal(getattr(one, field), getattr(shared, field)), field
-    assert np.isfinite(one.segments).all()
+    extreme = _extreme_tables(snake, np.random.default_rng(11), 4)
+    extreme = np.concatenate([extreme, _sidewinding(snake, 1.0, steps=25)[None]])
+    jam = angle_table([JAM_ADVERSARY], SnakeConfig(n_steps=35))
+    for tab, scene, dead in ((extreme, Scene.challenging(snake, seed=2), (5,)),
+                             (jam, Scene.tunnel(snake), ())):
+        monkeypatch.setattr(wp.config, "enable_cpu_blocks", False)
+        one = simulate(tab, snake, scene=scene, dead_joints=dead, record="segments")
+        monkeypatch.setattr(wp.config, "enable_cpu_blocks", True)
+        shared = simulate(tab, snake, scene=scene, dead_joints=dead, record="segments",
+                          lanes=lanes)
+        for field in ("segments", "energy_j", "max_penetration_m", "max_joint_excess_rad",
+                      "max_speed_m_s", "max_torque_ratio", "over_torque_share"):
+            assert np.array_equal(getattr(one, field), getattr(shared, field)), field
+        assert np.isfinite(one.segments).all()
 
 
 def test_lanes_are_checked(monkeypatch):
@@ -680,6 +687,29 @@ def test_the_second_newton_step_corrects_positions_without_flinging_the_chain():
     r = _audited_in_the_tunnel(FLING_ADVERSARY, steps=96)
     assert r.max_speed_m_s[0] < 5.0, r.max_speed_m_s
     assert r.energy_j.max() < 15.0, r.energy_j.max()
+
+
+#: evolved by ``bench/adversary.py --harm energy --scene tunnel --generations 20`` against
+#: 4587693 (run 1): 23.5 J and 7.98 m/s, where 40 and 80 substeps give 16.5 / 15.4 J and 4.6 /
+#: 3.6 m/s
+JAM_ADVERSARY = (
+    "(cos (sqr (+ (cos 1.5708) (* 1.5708 time)))) ; (/ (- (/ (* segment_id segment_id) 0.5)) "
+    "(/ (* (/ 1.5708 1.6) (sqrt segment_id)) (cos (sqr (+ (cos 1.5708) (* 1.5708 time))))))")
+
+
+def test_the_catch_in_the_solve_reattaches_the_joints_without_flinging_the_chain():
+    """This gait jams a coil between the tunnel's walls, and the joints drive spheres the solve
+    did not hold into them. The catch after the solve lifted those spheres back out alone,
+    which broke their joints, and the next substep's solve reattached them as velocity: the
+    kinetic energy jumped 0.7 -> 3.3, 2.7 -> 15.4 and 12.7 -> 30.3 J in single substeps of step
+    31 (a printing build), 23.5 J and 7.98 m/s at the samples. The catch now runs between the
+    two Newton steps too: a caught sphere is held along its normal in the second, which
+    reattaches its joints as a correction of positions (12.2 J, 3.87 m/s; no catch at all gave
+    16.2 J, but spheres 8.9 mm deep)."""
+    r = _audited_in_the_tunnel(JAM_ADVERSARY, steps=40)
+    assert r.max_speed_m_s[0] < 5.0, r.max_speed_m_s
+    assert r.energy_j.max() < 17.0, r.energy_j.max()
+    assert r.max_penetration_m[0] < PENETRATION_M, r.max_penetration_m
 
 
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
