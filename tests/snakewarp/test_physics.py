@@ -690,8 +690,8 @@ def test_the_second_newton_step_corrects_positions_without_flinging_the_chain():
 
 
 #: evolved by ``bench/adversary.py --harm energy --scene tunnel --generations 20`` against
-#: 4587693 (run 1): 23.5 J and 7.98 m/s, where 40 and 80 substeps give 16.5 / 15.4 J and 4.6 /
-#: 3.6 m/s
+#: 4587693 (run 1): 23.5 J and 7.98 m/s in its first 40 steps, where 40 and 80 substeps give
+#: 16.5 / 15.4 J and 4.6 / 3.6 m/s
 JAM_ADVERSARY = (
     "(cos (sqr (+ (cos 1.5708) (* 1.5708 time)))) ; (/ (- (/ (* segment_id segment_id) 0.5)) "
     "(/ (* (/ 1.5708 1.6) (sqrt segment_id)) (cos (sqr (+ (cos 1.5708) (* 1.5708 time))))))")
