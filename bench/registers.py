@@ -1,0 +1,150 @@
+"""Registers and spills of the physics kernel's CUDA builds, without a GPU.
+
+Warp's bundled NVRTC writes each variant's PTX (``wp.compile_aot_module``, sm_90 by default) and
+``ptxas -v`` reports the registers, spill stores and loads and stack frame of its entry, for
+this tree and, with ``--baseline DIR``, a second tree (another commit's ``git archive``) in the
+same run, as a ratio. Spills are local-memory traffic in every sweep of the joint solve, so a
+change that adds them costs GPU time that no CPU run shows (physics README, "Speed on the GPU").
+
+    python bench/registers.py --baseline _baseline   # 0a4b2d8's tree: ~4 min on 2 cores
+
+ptxas: ``--ptxas PATH``, $PTXAS, the CUDA toolkit's on PATH, or ``pip install '.[ptxas]'``
+(the nvidia-cuda-nvcc package). Where ptxas is older than Warp's NVRTC, the PTX's ``.version``
+is lowered to the newest that ptxas takes (ptxas then fails on any instruction that version
+lacks; it does not miscount). These are ptxas's counts of the PTX path; the device compiles
+with the NVRTC of its Warp, whose own ptxas can differ from this one by some bytes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+#: lanes and build ("f" fast_math, "p" precise): the GPU's default build at the launch shapes it
+#: uses (``cuda_launch``: 1 lane per snake for large populations, 4-16 for small), and precise
+VARIANTS = "1f,4f,8f,16f,1p"
+
+#: run in the tree under test (its ``snakewarp`` first on sys.path): each variant's PTX path
+_COMPILE = """
+import inspect, json, sys, warp as wp
+from snakewarp.physics import _kernels as k
+out = {}
+for lanes, fast in json.loads(sys.argv[2]):
+    opts = {"fast_math": fast} if "fast_math" in inspect.signature(k.simulate_kernel).parameters \\
+        else {}
+    kernel = k.simulate_kernel(lanes, **opts)
+    paths = wp.compile_aot_module(kernel.module, arch=int(sys.argv[3]), module_dir=sys.argv[1],
+                                  use_ptx=True)
+    out[f"{lanes},{int(fast)}"] = [str(p) for p in paths]
+print("PTX=" + json.dumps(out))
+"""
+
+
+def find_ptxas(given: str | None) -> str:
+    """The ptxas binary: ``given``, $PTXAS, PATH, or the nvidia-cuda-nvcc package's."""
+    for cand in (given, os.environ.get("PTXAS"), shutil.which("ptxas")):
+        if cand and Path(cand).is_file():
+            return cand
+    try:
+        import nvidia  # the namespace package of pip's CUDA wheels
+
+        for root in nvidia.__path__:
+            for p in Path(root).glob("*/bin/ptxas"):
+                return str(p)
+    except ImportError:
+        pass
+    raise SystemExit("registers.py: no ptxas (--ptxas PATH, $PTXAS, the CUDA toolkit on PATH, "
+                     "or pip install nvidia-cuda-nvcc)")
+
+
+def ptxas_counts(ptxas: str, ptx: Path, arch: int) -> dict[str, int]:
+    """ptxas -v of one PTX file -> registers, spill stores/loads (bytes), stack frame (bytes)."""
+    text = ptx.read_text()
+    for _ in range(2):
+        run = subprocess.run([ptxas, f"-arch=sm_{arch}", "-v", "-o", os.devnull, str(ptx)],
+                             check=False, capture_output=True, text=True)
+        log = run.stdout + run.stderr
+        newest = re.search(r"Unsupported \.version [\d.]+; current version is '([\d.]+)'", log)
+        if run.returncode == 0 or not newest:
+            break
+        ptx = ptx.with_suffix(".lowered.ptx")
+        ptx.write_text(re.sub(r"^\.version [\d.]+", f".version {newest.group(1)}", text,
+                              count=1, flags=re.MULTILINE))
+    if run.returncode != 0:
+        raise SystemExit(f"registers.py: ptxas failed on {ptx}:\n{log}")
+    entry = log[log.index("Compiling entry function"):]
+
+    def num(pattern: str) -> int:
+        return int(re.search(pattern, entry).group(1))
+
+    return {"registers": num(r"Used (\d+) registers"),
+            "spill_stores": num(r"(\d+) bytes spill stores"),
+            "spill_loads": num(r"(\d+) bytes spill loads"),
+            "stack": num(r"(\d+) bytes stack frame")}
+
+
+def tree_counts(tree: Path, ptxas: str, arch: int, variants: list[tuple[int, bool]]
+                ) -> dict[str, dict[str, int]]:
+    """Each variant's counts for the tree at ``tree`` (compiled in a process of its own)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, PYTHONPATH=f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+        run = subprocess.run([sys.executable, "-c", _COMPILE, tmp, json.dumps(variants),
+                              str(arch)], check=False, capture_output=True, text=True,
+                              env=env, cwd=tree)
+        line = [x for x in run.stdout.splitlines() if x.startswith("PTX=")]
+        if run.returncode != 0 or not line:
+            raise SystemExit(f"registers.py: compiling {tree} failed:\n{run.stderr[-3000:]}")
+        paths = json.loads(line[0][4:])
+        return {v: ptxas_counts(ptxas, Path(p[0]), arch) for v, p in paths.items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--baseline", type=Path, default=None, help="a second tree to compare")
+    ap.add_argument("--ptxas", default=None)
+    ap.add_argument("--arch", type=int, default=90, help="SM version (90: H100, H200)")
+    ap.add_argument("--variants", default=VARIANTS,
+                    help=f"lanes and build, f fast_math or p precise (default {VARIANTS})")
+    args = ap.parse_args()
+    try:
+        variants = [(int(v[:-1]), {"f": True, "p": False}[v[-1]])
+                    for v in args.variants.split(",")]
+    except (KeyError, ValueError, IndexError):
+        ap.error(f"--variants: {args.variants!r} is not like {VARIANTS}")
+    ptxas = find_ptxas(args.ptxas)
+    version = subprocess.run([ptxas, "--version"], check=False, capture_output=True,
+                             text=True).stdout
+    trees = [Path(__file__).resolve().parents[1]] + ([args.baseline.resolve()] if args.baseline
+                                                     else [])
+    with ThreadPoolExecutor(len(trees)) as pool:  # a process each: one core each
+        head, *rest = pool.map(lambda t: tree_counts(t, ptxas, args.arch, variants), trees)
+    base = rest[0] if rest else None
+    print(f"# sm_{args.arch}, {version.strip().splitlines()[-1]}; this tree"
+          + (f" against {args.baseline}" if base else ""))
+    cols = ("registers", "spill_stores", "spill_loads", "stack")
+    print("| lanes | build | " + " | ".join(c.replace("_", " ") + " (bytes)" * (c != "registers")
+                                           for c in cols) + " |")
+    print("|---|---|" + "---|" * len(cols))
+    for v, c in head.items():
+        lanes, fast = v.split(",")
+        cells = []
+        for k in cols:
+            cell = str(c[k])
+            if base and v in base:
+                b = base[v][k]
+                cell += f" ({b}, {c[k] / b:.2f}x)" if b else f" ({b})"
+            cells.append(cell)
+        print(f"| {lanes} | {'fast_math' if fast == '1' else 'precise'} | "
+              + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
