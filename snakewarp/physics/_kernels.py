@@ -574,17 +574,16 @@ def push_out_static(
     n_seg: int,
     nc: int,
     cap: int,
-    lo: wp.vec3,
-    hi: wp.vec3,
     floor: float,
     allow: float,
     radius: float,
     mass: float,
 ) -> int:
     """Every sphere of snake ``s`` whose centre is below ``floor`` (m), or deeper than ``allow``
-    (m) in a box near the chain's bounds (lo, hi), pushed out by the excess and recorded as
-    static contacts ``nc``, ``nc + 1``, ... (at most ``cap``); returns the new count. The contact
-    pass: floor = radius, allow = 0; the catch: CATCH_DEPTH radii deep."""
+    (m) in a box near the chain's bounds, pushed out by the excess and recorded as static
+    contacts ``nc``, ``nc + 1``, ... (at most ``cap``); returns the new count. The contact pass:
+    floor = radius, allow = 0; the catch: CATCH_DEPTH radii deep."""
+    lo, hi = chain_bounds(xs, s, n_seg, radius)
     ez = wp.vec3(0.0, 0.0, 1.0)
     for i in range(n_seg):
         pen = floor - xs[s, i][2]
@@ -1039,6 +1038,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         lam_motor_max = tau_max * h * h
         rest_v = 2.0 * gravity * h  # below this approach speed contacts do not bounce
         tan_resolve = wp.tan(wp.min(limit + RESOLVE_EXCESS, 1.57))  # past_limit: a second step
+        catch_floor = radius * (1.0 - CATCH_DEPTH)  # the catch: centres below this (m),
+        catch_allow = radius * CATCH_DEPTH  # or deeper than this in a box (m)
         two_r = 2.0 * radius
 
         for i in range(lane, n_seg, wp.static(lanes)):
@@ -1108,14 +1109,13 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 # would make the contact an external anchor, through which the servos pushed the
                 # snake along (energy from nowhere).
                 if lane == 0:
-                    lo, hi = chain_bounds(xs, s, n_seg, radius)
                     nc = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                     for i in range(2 * n_seg):
                         b_f[s, i] = 0.0
                         b_pen[s, i] = 0.0
                     nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
                                          c_pen, c_vn, box_lo, box_hi, n_boxes, s, n_seg, nc, cap,
-                                         lo, hi, radius, 0.0, radius, mass)
+                                         radius, 0.0, radius, mass)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):
@@ -1500,13 +1500,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         # by the next substep's solve instead, the joints that the catch broke
                         # flung the chain (the energy adversary in the tunnel: 23.5 J, 8 m/s)
                         if lane == 0:
-                            lo, hi = chain_bounds(xs, s, n_seg, radius)
                             before = nc
                             nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b,
                                                  c_n, c_lam, c_pen, c_vn, box_lo, box_hi,
-                                                 n_boxes, s, n_seg, nc, cap, lo, hi,
-                                                 radius * (1.0 - CATCH_DEPTH),
-                                                 radius * CATCH_DEPTH, radius, mass)
+                                                 n_boxes, s, n_seg, nc, cap, catch_floor,
+                                                 catch_allow, radius, mass)
                             solve_caught[s, 0] = nc - before
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
@@ -1527,13 +1525,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     # tunnel's walls press together: 8.95 mm): the self contacts are pushed apart
                     # again, and the catch repeated, CATCH_ROUNDS times at most
                     for catch_round in range(CATCH_ROUNDS):
-                        lo, hi = chain_bounds(xs, s, n_seg, radius)
                         caught = nc
                         nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n,
                                              c_lam, c_pen, c_vn, box_lo, box_hi, n_boxes, s,
-                                             n_seg, nc, cap, lo, hi,
-                                             radius * (1.0 - CATCH_DEPTH),
-                                             radius * CATCH_DEPTH, radius, mass)
+                                             n_seg, nc, cap, catch_floor, catch_allow, radius,
+                                             mass)
                         if nc == caught:
                             break
                         nc = push_apart_self(xs, vs, ws, c_a, c_b, c_n, c_lam, c_pen, c_vn, s,
