@@ -13,6 +13,10 @@ A second table gives what the warps pay for their slowest snake: on a GPU the sn
 (32 / lanes of them, neighbours in the population) run the sweeps until the last of them
 settles, so it prints the mean over substeps of the most sweeps in each group of that many
 neighbours, over the mean sweeps (1 = no waiting), for several group sizes.
+A third gives the bytes each snake's substep stores into its scratch (a lower bound on its memory
+traffic, ``substep_stores``) at the measured sweeps and rows, the population's scratch against
+the GPU's L2 cache, and the snake-substeps per second that those stores alone allow at
+``--bandwidth`` (the GPU memory's TB/s; 3.35 for an H100 SXM), beside the 3e8 target.
 """
 
 from __future__ import annotations
@@ -41,6 +45,30 @@ def timed(tables, snake, device, profile):
     return time.perf_counter() - t0, out
 
 
+#: bytes stored per snake-substep, counted from ``_kernels.py`` (a0b124e): (fixed, per sweep,
+#: per refactored block row). Fixed: the prediction (x, q, v, previous x, q: 68 B a sphere),
+#: the velocities (24 B), the joint rows (ra, rb, gradients, C, mask, fix, angles, kinds: 148 B
+#: a joint), the held inverse masses (108 B a sphere), the first sweep's J W J^T blocks and
+#: masked terms of every joint (D, B: 288 B; masked D, B and right-hand side: 312 B) and the
+#: position update (28 B a sphere). Per sweep: every joint's multipliers (24 B). Per refactored
+#: row: its Cholesky factor, L^-1 B and y (312 B). Later sweeps' recomputed blocks and terms, the
+#: contacts and a second Newton step are left out, so this is a lower bound.
+STORES_PER_SPHERE = 68 + 24 + 108 + 28
+STORES_PER_JOINT = 148 + 288 + 312
+STORES_PER_SWEEP_JOINT = 24
+STORES_PER_ROW = 312
+#: snake-substeps per second of issue 3's target at 20,000 snakes (one H100)
+TARGET_RATE = 3e8
+
+
+def substep_stores(n_seg: int, sweeps: float, rows: float) -> float:
+    """Bytes a snake's substep stores at ``sweeps`` sweeps and ``rows`` refactored block rows
+    (both per substep)."""
+    n_joints = n_seg - 1
+    return (n_seg * STORES_PER_SPHERE + n_joints * STORES_PER_JOINT
+            + sweeps * n_joints * STORES_PER_SWEEP_JOINT + rows * STORES_PER_ROW)
+
+
 #: group sizes of the waiting table: the snakes a warp holds at 32, 16, 8, 4, 2 and 1 lanes each
 GROUPS = (1, 2, 4, 8, 16, 32)
 
@@ -60,6 +88,8 @@ def main() -> None:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--pops", nargs="+", type=int, default=[200, 4000, 20000])
     ap.add_argument("--steps", type=int, default=60)
+    ap.add_argument("--bandwidth", type=float, default=3.35, help="GPU memory, TB/s")
+    ap.add_argument("--l2-mb", type=float, default=50.0, help="GPU L2 cache, MB (H100: 50)")
     args = ap.parse_args()
     import warp as wp
 
@@ -70,7 +100,7 @@ def main() -> None:
         for profile in (False, True):
             precompile(shapes, args.device, profile)
     rng = np.random.default_rng(0)
-    cols, rows, waits = [], {}, []
+    cols, rows, waits, stores = [], {}, [], []
     for pop in args.pops:
         tables = gait_tables(snake, pop, rng)
         plain_s, plain = timed(tables, snake, args.device, False)
@@ -85,6 +115,7 @@ def main() -> None:
         for name, c in zip(PHASES, cyc):
             rows.setdefault(name, []).append(100.0 * c / cyc.sum())
         waits.append((pop, shape, [warp_cost(prof.substep_sweeps, g) for g in GROUPS]))
+        stores.append((pop, substep_stores(snake.n_segments, sweeps / subs, refactored / subs)))
     print(f"# {dev.name}; {args.steps} control steps x {snake.substeps} substeps; share of "
           "each snake's first-lane cycles (%); columns: population (lanes x threads per block)")
     print("| phase | " + " | ".join(cols) + " |")
@@ -98,6 +129,18 @@ def main() -> None:
     print("|---|" + "---|" * len(GROUPS))
     for pop, shape, costs in waits:
         print(f"| {pop} ({shape}) | " + " | ".join(f"{c:.2f}" for c in costs) + " |")
+    scratch = sum(k * wp.types.type_size_in_bytes(t) for k, t in sim.scratch_layout(snake, 1))
+    print(f"\n# bytes a snake's substep stores into its scratch ({scratch / 1e3:.1f} kB a snake), a "
+          f"lower bound on its traffic; once the population's scratch exceeds the L2 "
+          f"({args.l2_mb:.0f} MB), the stores reach the memory, and at {args.bandwidth} TB/s "
+          f"they alone allow this rate")
+    print("| population | stores per snake-substep (kB) | scratch / L2 | bound (snake-substeps/s) "
+          "| bound / 3e8 target |")
+    print("|---|---|---|---|---|")
+    for pop, b in stores:
+        bound = args.bandwidth * 1e12 / b
+        print(f"| {pop} | {b / 1e3:.1f} | {pop * scratch / (args.l2_mb * 1e6):.1f}x | "
+              f"{bound:.2e} | {bound / TARGET_RATE:.2f}x |")
 
 
 if __name__ == "__main__":

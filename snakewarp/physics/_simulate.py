@@ -338,6 +338,20 @@ def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Roll
                      for f in fields(Rollout)))
 
 
+def scratch_layout(snake: SnakeConfig, lanes: int) -> list[tuple[int, type]]:
+    """(columns per snake, Warp dtype) of each scratch array, in the kernel's argument order."""
+    n, J = snake.n_segments, snake.n_joints
+    cap = n * CONTACTS_PER_SEGMENT
+    return [
+        *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
+        (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
+        *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
+        *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
+        (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
+        (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i), (1, int),
+    ]
+
+
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
             n_boxes: int, device: str, rec: bool, drop_height_m: float, threads: int | None,
             block_dim: int | None, lanes: int | None, profile: bool = False,
@@ -361,7 +375,6 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit)
     _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
-    cap = n * CONTACTS_PER_SEGMENT
 
     def z(shape, dtype):
         return wp.zeros(shape, dtype=dtype, device=device)
@@ -381,15 +394,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         return z(shape, dtype)
 
     J = snake.n_joints
-    # (columns per snake, dtype) of each scratch array, in the kernel's argument order
-    layout = [
-        *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
-        (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
-        *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
-        *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
-        (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
-        (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i), (1, int),
-    ]
+    layout = scratch_layout(snake, lanes)
     prof_cols = len(PHASES) + 2 + steps * snake.substeps  # int64 counters of the profiled kernel
     per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
         (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20) + (8 * prof_cols if profile else 0)
