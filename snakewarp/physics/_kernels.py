@@ -22,16 +22,16 @@ simulation with extended position based dynamics", with the joint projection don
    whose tangential reaction leaves the static cone are handled by a small active-set loop
    (motor saturation warm-started from the last substep of the same control step; a first
    check that lets contacts go leaves the servo rows for the next one; a check clamps only the
-   servos at least halfway from their limit to the worst one). A sphere that Newton step drove
-   deeper than ``CATCH_DEPTH`` radii into the ground or a box (the catch) is lifted back to
-   that depth and (unless a deeper contact holds it) held along that normal; where the catch
-   moved a sphere or the step left a joint more than ``RESOLVE_EXCESS`` past its limit, a
-   second step solves the hard rows alone (attachment, twist, limits) from where the first
-   ended, as a correction of positions that moves the previous positions too (no velocity);
+   servos at least halfway from their limit to the worst one). Where that Newton step leaves
+   a joint more than ``RESOLVE_EXCESS`` past its limit, a second one solves the hard rows alone
+   (attachment, twist, limits) from where the first ended, as a correction of positions that
+   moves the previous positions too (no velocity);
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
-   joint limits) are pushed apart, equal and opposite, and recorded; then the catch again
-   (for what the second step or the self contacts drove in), and where it moved a sphere, the
-   self contacts are pushed apart again and the catch repeated (``CATCH_ROUNDS`` at most);
+   joint limits) are pushed apart, equal and opposite, and recorded; then a sphere that ends
+   up deeper than ``CATCH_DEPTH`` radii in the ground or a box (driven there within the
+   substep, after the contact pass) is pushed back to that depth and recorded as a contact;
+   where the catch moved a sphere, the self contacts are pushed apart again and the catch
+   repeated (``CATCH_ROUNDS`` at most);
 5. velocities from positions; velocity pass: Coulomb friction (static then dynamic, with the
    normal force of the push-out plus the joints' push) and restitution, removing only the
    separation speed that the push-outs themselves created; then the joint stops
@@ -39,9 +39,8 @@ simulation with extended position based dynamics", with the joint projection don
    the next substep, so the next prediction starts no joint past it.
 
 No position correction acts on one body alone after the joint solve except the momentum-
-conserving self-contact push and the catch, which acts only on what one substep drove more
-than 2.5 mm deep (no reference gait; 14 % of extreme bang-bang tables), and whose joints the
-second Newton step reattaches where it acts between the steps. An earlier version
+conserving self-contact push and the ground catch, which acts only on what one substep drove
+more than 2.5 mm deep (no reference gait; 14 % of extreme bang-bang tables). An earlier version
 held both bodies of a self contact in space (an external anchor for the servos) and put
 sticking contact points back after the joints (breaking the joints, which the next substep
 repaired with velocity). Constant desired poses curled into the ground or into the chain
@@ -485,8 +484,8 @@ def claim_slot(
     pen: float,
     ci: int,
 ):
-    """Keep the deepest contact of a body's slot (depth pen, m), or any once its contact let go."""
-    if pen > b_pen[s, slot] or b_f[s, slot] == 0.0:
+    """Keep the deepest contact of a body's slot."""
+    if pen > b_pen[s, slot]:
         b_n[s, slot] = n
         b_f[s, slot] = 1.0
         b_pen[s, slot] = pen
@@ -538,14 +537,12 @@ def static_contact(
     ci: int,
     n: wp.vec3,
     pen: float,
-    allow: float,
     radius: float,
     mass: float,
 ):
     """Contact ``ci`` of body i with static geometry (ground or a box; normal n out of it, depth
-    pen + allow in m): recorded, offered to the body's held slot, and the body pushed out along n
-    by pen."""
-    claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i, n, pen + allow, ci)
+    pen in m): recorded, offered to the body's held slot, and the body pushed out along n."""
+    claim_slot(b_n, b_f, b_pen, b_ci, s, 2 * i, n, pen, ci)
     r = n * (-radius)
     vn = wp.dot(vs[s, i] + wp.cross(ws[s, i], r), n)
     record_contact(c_a, c_b, c_n, c_lam, c_pen, c_vn, s, ci, i, -1, n, pen * mass, pen, vn)
@@ -589,7 +586,7 @@ def push_out_static(
         pen = floor - xs[s, i][2]
         if pen > 0.0 and nc < cap:
             static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam, c_pen, c_vn,
-                           s, i, nc, ez, pen, allow, radius, mass)
+                           s, i, nc, ez, pen, radius, mass)
             nc += 1
     for k in range(n_boxes):
         blo = box_lo[k]
@@ -601,8 +598,7 @@ def push_out_static(
             pen = bc[3] - allow
             if pen > 0.0 and nc < cap:
                 static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam, c_pen,
-                               c_vn, s, i, nc, wp.vec3(bc[0], bc[1], bc[2]), pen, allow, radius,
-                               mass)
+                               c_vn, s, i, nc, wp.vec3(bc[0], bc[1], bc[2]), pen, radius, mass)
                 nc += 1
     return nc
 
@@ -1013,7 +1009,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         # checks changed
         lane_peak: wp.array2d(dtype=float),
         lane_span: wp.array2d(dtype=wp.vec3i),
-        solve_caught: wp.array2d(dtype=int),  # [pop, 1] spheres lane 0 caught in the solve
         # outputs
         com: wp.array2d(dtype=wp.vec3),  # [pop, steps+1]
         segs: wp.array3d(dtype=wp.vec3),  # [pop, steps+1, n_seg] when record_segments
@@ -1038,8 +1033,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         lam_motor_max = tau_max * h * h
         rest_v = 2.0 * gravity * h  # below this approach speed contacts do not bounce
         tan_resolve = wp.tan(wp.min(limit + RESOLVE_EXCESS, 1.57))  # past_limit: a second step
-        catch_floor = radius * (1.0 - CATCH_DEPTH)  # the catch: centres below this (m),
-        catch_allow = radius * CATCH_DEPTH  # or deeper than this in a box (m)
         two_r = 2.0 * radius
 
         for i in range(lane, n_seg, wp.static(lanes)):
@@ -1122,10 +1115,9 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     t_mark = tick(prof, s, lane, PH_STATIC_CONTACTS, t_mark)
                 # The joint solve is one Newton step of the position constraints. Where it leaves
                 # a joint more than RESOLVE_EXCESS past its limit (its linearisation was off: a
-                # large swing, a wedge), or drove a sphere into the ground or a box (the catch),
-                # a second step solves the hard rows alone (attachment, twist and the limits,
-                # the servos as if dead, so that no servo exceeds its torque) from the state the
-                # first reached.
+                # large swing, a wedge), a second step solves the hard rows alone (attachment,
+                # twist and the limits, the servos as if dead, so that no servo exceeds its
+                # torque) from the state the first reached.
                 for newton in range(2):
                     # ---- joints: attachment, twist, motors and limits of the whole chain, solved
                     # directly
@@ -1492,23 +1484,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         past = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                         for j in range(n_joints):  # every lane, after the barrier: the same
                             past = past + past_limit(qs[s, j], qs[s, j + 1], tan_resolve)
-                        # the catch in the solve: a sphere the first step drove deeper than
-                        # CATCH_DEPTH radii into the ground or a box (not held there) is lifted
-                        # back to that depth and, unless a deeper contact holds it, held along
-                        # that normal in the second step, which reattaches its joints as a
-                        # correction of positions. Reattached
-                        # by the next substep's solve instead, the joints that the catch broke
-                        # flung the chain (the energy adversary in the tunnel: 23.5 J, 8 m/s)
-                        if lane == 0:
-                            before = nc
-                            nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b,
-                                                 c_n, c_lam, c_pen, c_vn, box_lo, box_hi,
-                                                 n_boxes, s, n_seg, nc, cap, catch_floor,
-                                                 catch_allow, radius, mass)
-                            solve_caught[s, 0] = nc - before
-                        if wp.static(coop):
-                            snake_sync(wp.static(lanes))
-                        if past == 0 and solve_caught[s, 0] == 0:
+                        if past == 0:
                             break
 
                 # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and
@@ -1516,11 +1492,13 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 if lane == 0:
                     nc = push_apart_self(xs, vs, ws, c_a, c_b, c_n, c_lam, c_pen, c_vn, s, n_seg,
                                          nc, cap, radius, mass)
-                    # the catch again: a sphere the second Newton step or the self contacts drove
-                    # deeper than CATCH_DEPTH radii into the ground or a box near the chain in
-                    # this substep is lifted back to that depth, as a contact (friction and the
-                    # restitution cap in the velocity pass; its offer of a held slot is void here,
-                    # the slots serve the joint solve); the next contact pass does the rest
+                    # ground catch: a sphere the joints or the self contacts drove deeper than
+                    # CATCH_DEPTH radii into the ground in this substep (not, or no longer, held
+                    # by a ground contact) is lifted back to that depth, as a contact (friction
+                    # and the restitution cap in the velocity pass; its offer of a held slot is
+                    # void, the slots serve the joint solve); the next contact pass does the rest
+                    # (and the same for the boxes near the chain, whose walls can trap a sphere the
+                    # joints press into them: the tunnel's reached 7.7 mm)
                     # A sphere the catch moves may be pushed into another segment (a coil the
                     # tunnel's walls press together: 8.95 mm): the self contacts are pushed apart
                     # again, and the catch repeated, CATCH_ROUNDS times at most
@@ -1528,8 +1506,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         caught = nc
                         nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n,
                                              c_lam, c_pen, c_vn, box_lo, box_hi, n_boxes, s,
-                                             n_seg, nc, cap, catch_floor, catch_allow, radius,
-                                             mass)
+                                             n_seg, nc, cap, radius * (1.0 - CATCH_DEPTH),
+                                             radius * CATCH_DEPTH, radius, mass)
                         if nc == caught:
                             break
                         nc = push_apart_self(xs, vs, ws, c_a, c_b, c_n, c_lam, c_pen, c_vn, s,

@@ -348,7 +348,7 @@ def scratch_layout(snake: SnakeConfig, lanes: int) -> list[tuple[int, type]]:
         *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
         *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
         (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
-        (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i), (1, int),
+        (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i),
     ]
 
 

@@ -381,7 +381,7 @@ def test_lanes_sharing_a_snake_give_bit_identical_results(monkeypatch, lanes):
     another between barriers, so a phase that read what another lane had not yet written would
     differ here. Bang-bang, random and non-finite tables in the challenging scene (boxes, walls,
     stairs: held contacts and releases), one actuator dead, and a coil jammed in the tunnel (the
-    catch in the solve and the second Newton step): every phase of the solver runs."""
+    catch on the walls): every phase of the solver runs."""
     import warp as wp
 
     from snakewarp.controller import angle_table
@@ -691,25 +691,24 @@ def test_the_second_newton_step_corrects_positions_without_flinging_the_chain():
 
 #: evolved by ``bench/adversary.py --harm energy --scene tunnel --generations 20`` against
 #: 4587693 (run 1): 23.5 J and 7.98 m/s in its first 40 steps, where 40 and 80 substeps give
-#: 16.5 / 15.4 J and 4.6 / 3.6 m/s
+#: 16.5 / 15.4 J and 4.6 / 3.6 m/s (within the bounds; physics README, "Not done")
 JAM_ADVERSARY = (
     "(cos (sqr (+ (cos 1.5708) (* 1.5708 time)))) ; (/ (- (/ (* segment_id segment_id) 0.5)) "
     "(/ (* (/ 1.5708 1.6) (sqrt segment_id)) (cos (sqr (+ (cos 1.5708) (* 1.5708 time))))))")
 
 
-def test_the_catch_in_the_solve_reattaches_the_joints_without_flinging_the_chain():
-    """This gait jams a coil between the tunnel's walls, and the joints drive spheres the solve
-    did not hold into them. The catch after the solve lifted those spheres back out alone,
-    which broke their joints, and the next substep's solve reattached them as velocity: the
-    kinetic energy jumped 0.7 -> 3.3, 2.7 -> 15.4 and 12.7 -> 30.3 J in single substeps of step
-    31 (a printing build), 23.5 J and 7.98 m/s at the samples. The catch now runs between the
-    two Newton steps too: a caught sphere is held along its normal in the second, which
-    reattaches its joints as a correction of positions (12.2 J, 3.87 m/s; no catch at all gave
-    16.2 J, but spheres 8.9 mm deep)."""
-    r = _audited_in_the_tunnel(JAM_ADVERSARY, steps=40)
-    assert r.max_speed_m_s[0] < 5.0, r.max_speed_m_s
-    assert r.energy_j.max() < 17.0, r.energy_j.max()
-    assert r.max_penetration_m[0] < PENETRATION_M, r.max_penetration_m
+#: evolved by ``bench/adversary.py --harm excess --scene tunnel --generations 20`` against
+#: a0b124e (run 0), a kernel not kept: a vertical ramp into the limits under a constant
+#: horizontal bend
+RAMP_ADVERSARY = "(sqr (nop (* time 1.6))) ; (nop (- (* 3.1416 time) (- 3.1416 0.6)))"
+
+
+def test_a_ramp_into_the_limits_in_the_tunnel_keeps_its_joint_limits():
+    """a0b124e let the catch call the second Newton step (for a jammed coil's energy, which it
+    fixed); this ramp then ended a substep 109.7 mrad past a limit in the tunnel, where this
+    kernel keeps it within 16.4 mrad (1.1 at 40 substeps). Physics README, "Not done"."""
+    r = _audited_in_the_tunnel(RAMP_ADVERSARY)
+    assert r.max_joint_excess_rad[0] < JOINT_EXCESS_RAD, r.max_joint_excess_rad
 
 
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
