@@ -45,7 +45,7 @@ def timed(tables, snake, device, profile):
     return time.perf_counter() - t0, out
 
 
-#: bytes stored per snake-substep, counted from ``_kernels.py`` (a0b124e): (fixed, per sweep,
+#: bytes stored per snake-substep, counted from ``_kernels.py`` (f25c231): (fixed, per sweep,
 #: per refactored block row). Fixed: the prediction (x, q, v, previous x, q: 68 B a sphere),
 #: the velocities (24 B), the joint rows (ra, rb, gradients, C, mask, fix, angles, kinds: 148 B
 #: a joint), the held inverse masses (108 B a sphere), the first sweep's J W J^T blocks and
