@@ -129,7 +129,7 @@ def main() -> None:
     print("|---|" + "---|" * len(GROUPS))
     for pop, shape, costs in waits:
         print(f"| {pop} ({shape}) | " + " | ".join(f"{c:.2f}" for c in costs) + " |")
-    scratch = sum(k * wp.types.type_size_in_bytes(t) for k, t in sim.scratch_layout(snake, 1))
+    scratch = sim.scratch_bytes(snake, 1)
     print(f"\n# bytes a snake's substep stores into its scratch ({scratch / 1e3:.1f} kB a snake), a "
           f"lower bound on its traffic; once the population's scratch exceeds the L2 "
           f"({args.l2_mb:.0f} MB), the stores reach the memory, and at {args.bandwidth} TB/s "

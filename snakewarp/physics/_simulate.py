@@ -352,6 +352,11 @@ def scratch_layout(snake: SnakeConfig, lanes: int) -> list[tuple[int, type]]:
     ]
 
 
+def scratch_bytes(snake: SnakeConfig, lanes: int) -> int:
+    """Bytes of one snake's scratch arrays (``scratch_layout``)."""
+    return sum(k * wp.types.type_size_in_bytes(t) for k, t in scratch_layout(snake, lanes))
+
+
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
             n_boxes: int, device: str, rec: bool, drop_height_m: float, threads: int | None,
             block_dim: int | None, lanes: int | None, profile: bool = False,
@@ -396,7 +401,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     J = snake.n_joints
     layout = scratch_layout(snake, lanes)
     prof_cols = len(PHASES) + 2 + steps * snake.substeps  # int64 counters of the profiled kernel
-    per_snake = sum(k * wp.types.type_size_in_bytes(t) for k, t in layout) + steps * J * 2 * 4 + (
+    per_snake = scratch_bytes(snake, lanes) + steps * J * 2 * 4 + (
         (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20) + (8 * prof_cols if profile else 0)
     _check_fits(pop, per_snake, device)
     a = np.ascontiguousarray(a, dtype=np.float32)

@@ -24,7 +24,6 @@ def test_warp_cost_is_the_groups_most_sweeps_over_the_sweeps_needed():
     assert warp_cost(np.full((8, 3), 2), 8) == 1.0  # equal snakes never wait
 
 
-
 def test_substep_stores_count_every_joint_once_and_grow_with_the_solve_effort():
     # 15 spheres, 14 joints: 228 B a sphere and 748 B a joint at no sweep
     assert substep_stores(15, 0, 0) == 15 * 228 + 14 * 748

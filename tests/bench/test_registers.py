@@ -46,7 +46,7 @@ def test_the_counts_of_the_entry_are_read_and_a_newer_ptx_is_lowered(tmp_path, f
         assert ".version 9.0\n" in lowered.read_text()
 
 
-def test_a_ptxas_failure_names_the_file(tmp_path, fake_ptxas):
+def test_a_ptxas_failure_names_the_file(tmp_path):
     bad = tmp_path / "fails"
     bad.write_text(f"#!{sys.executable}\nimport sys\nprint('ptxas fatal : bad')\nsys.exit(1)\n")
     bad.chmod(0o755)

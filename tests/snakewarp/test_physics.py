@@ -706,7 +706,8 @@ RAMP_ADVERSARY = "(sqr (nop (* time 1.6))) ; (nop (- (* 3.1416 time) (- 3.1416 0
 def test_a_ramp_into_the_limits_in_the_tunnel_keeps_its_joint_limits():
     """a0b124e let the catch call the second Newton step (for a jammed coil's energy, which it
     fixed); this ramp then ended a substep 109.7 mrad past a limit in the tunnel, where this
-    kernel keeps it within 16.4 mrad (1.1 at 40 substeps). Physics README, "Not done"."""
+    kernel keeps it within 16.4 mrad (1.1 at 40 substeps). Physics README, "Model and
+    formulation" (the catch between the Newton steps, tried and taken back)."""
     r = _audited_in_the_tunnel(RAMP_ADVERSARY)
     assert r.max_joint_excess_rad[0] < JOINT_EXCESS_RAD, r.max_joint_excess_rad
 
