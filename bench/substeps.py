@@ -3,6 +3,8 @@
     python bench/substeps.py [--substeps 10 20 40 80] [--replicas 8] [--steps 180]
     python bench/substeps.py --runs EXPERIMENT_DIR [--substeps 20 40 80] [--replicas 4]
     python bench/substeps.py --substeps 20 40 80 160 320 --replicas 16 --mujoco 0.0001 0.00005
+    python bench/substeps.py --gaits rolling --substeps 10 20 40 80 160 320 \
+        --mujoco 0.001 0.0005 0.00025 0.0001 0.00005
 
 Fitness = 100 * displacement / (2 * body_length), as in the paper. Each reference gait of
 ``snakewarp.gaits.REFERENCE_GAITS`` is run as an ensemble of ``replicas`` copies
@@ -15,7 +17,8 @@ gait's mean changes by < 5 % from N to 2N, or by less than two standard errors f
 
 ``--mujoco 0.0001 0.00005`` adds MuJoCo's fitness of the same ensembles at those timesteps (s; the
 ``mujoco`` extra, a few minutes a timestep on 2 cores), the reference the substeps converge to or
-not.
+not, and with several timesteps MuJoCo's own change from each to the next by the same rule: how
+fast the trusted engine converges in its step, beside this one's. ``--gaits`` takes a subset.
 
 ``--runs DIR`` takes the best-of-run gaits of the run directories under DIR instead (with their
 own recorded robot): evolution selects whatever its step size over-rewards, so this shows how
@@ -45,6 +48,8 @@ def main() -> None:
     ap.add_argument("--substeps", nargs="+", type=int, default=[10, 20, 40, 80])
     ap.add_argument("--replicas", type=int, default=8)
     ap.add_argument("--steps", type=int, default=180)
+    ap.add_argument("--gaits", default=None,
+                    help="comma-separated subset of REFERENCE_GAITS (default: all but zero)")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--runs", type=Path, default=None,
                     help="best-of-run gaits of the run directories under this one")
@@ -60,6 +65,11 @@ def main() -> None:
         base, names, tables = evolved_gaits(args.runs)
     else:
         names = [n for n in REFERENCE_GAITS if n != "zero"]
+        if args.gaits is not None:
+            unknown = sorted(set(args.gaits.split(",")) - set(names))
+            if unknown:
+                ap.error(f"--gaits: unknown gait(s) {', '.join(unknown)}; known: {', '.join(names)}")
+            names = args.gaits.split(",")
         base = SnakeConfig(n_steps=args.steps)
         tables = np.stack([REFERENCE_GAITS[n](base) for n in names])
     tables = perturbed_copies(tables, args.replicas)
@@ -69,13 +79,20 @@ def main() -> None:
         f = fitness(com, snake).reshape(len(names), args.replicas)
         return f.mean(axis=1), f.std(axis=1, ddof=1) / np.sqrt(args.replicas)
 
+    def change(a: tuple[float, float], b: tuple[float, float]) -> tuple[str, bool]:
+        """The relative change of a gait's mean from (mean, sem) a to b, and whether it meets the
+        rule: under 5 % or within two standard errors."""
+        rel = abs(b[0] - a[0]) / max(abs(b[0]), 1.0)
+        passed = bool(rel < 0.05 or abs(b[0] - a[0]) < 2.0 * np.hypot(a[1], b[1]))
+        return f"{100 * rel:.0f}%{'' if passed else ' ✗'}", passed
+
     means, sems, secs = {}, {}, {}
     for n in args.substeps:
         snake = base.model_copy(update={"substeps": n})
         t0 = time.perf_counter()
         means[n], sems[n] = mean_sem(simulate(tables, snake, device=args.device).com, snake)
         secs[n] = time.perf_counter() - t0
-    mj_cells = {}
+    mj_cells, mj_stats = {}, []
     if args.mujoco:
         from snakewarp.mujoco_twin import simulate_mujoco
 
@@ -84,10 +101,14 @@ def main() -> None:
             m, e = mean_sem(simulate_mujoco(tables, base, timestep=ts), base)
             mj_cells[f"MuJoCo {ts * 1e3:g} ms"] = (
                 [f"{a:.1f} ± {b:.1f}" for a, b in zip(m, e)], time.perf_counter() - t0)
+            mj_stats.append((ts, m, e))
+        for (ta, ma, ea), (tb, mb, eb) in itertools.pairwise(mj_stats):
+            mj_cells[f"MuJoCo {ta * 1e3:g}->{tb * 1e3:g} ms"] = (
+                [change((ma[g], ea[g]), (mb[g], eb[g]))[0] for g in range(len(names))], 0.0)
     subs = args.substeps
     print(
         "| gait | "
-        + " | ".join(f"{n} substeps" for n in subs)
+        + " | ".join(f"{n} substeps ({base.dt_control_s / n * 1e3:.3g} ms)" for n in subs)
         + " | "
         + " | ".join(f"{a}->{b}" for a, b in itertools.pairwise(subs))
         + "".join(f" | {k}" for k in mj_cells)
@@ -99,16 +120,14 @@ def main() -> None:
         cells = [f"{means[n][g]:.1f} ± {sems[n][g]:.1f}" for n in subs]
         changes = []
         for a, b in itertools.pairwise(subs):
-            rel = abs(means[b][g] - means[a][g]) / max(abs(means[b][g]), 1.0)
-            noise = 2.0 * np.hypot(sems[a][g], sems[b][g])
-            passed = rel < 0.05 or abs(means[b][g] - means[a][g]) < noise
-            ok[a] &= bool(passed)
-            changes.append(f"{100 * rel:.0f}%{'' if passed else ' ✗'}")
+            cell, passed = change((means[a][g], sems[a][g]), (means[b][g], sems[b][g]))
+            ok[a] &= passed
+            changes.append(cell)
         print(f"| {name} | " + " | ".join(cells) + " | " + " | ".join(changes)
               + "".join(f" | {c[g]}" for c, _ in mj_cells.values()) + " |")
     print(
         "| wall s | " + " | ".join(f"{secs[n]:.1f}" for n in subs) + " |" + " |" * (len(subs) - 1)
-        + "".join(f" {s:.1f} |" for _, s in mj_cells.values())
+        + "".join(f" {s:.1f} |" if s else " |" for _, s in mj_cells.values())
     )
     if args.runs is not None:
         print("\nmedian fitness over the gaits: " + ", ".join(

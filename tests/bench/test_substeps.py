@@ -19,9 +19,37 @@ def test_substep_table_with_mujoco_columns(monkeypatch, capsys):
     substeps.main()
     out = capsys.readouterr().out
     head, rule, *rows = [line for line in out.splitlines() if line.startswith("|")]
-    assert head == "| gait | 5 substeps | 10 substeps | 5->10 | MuJoCo 0.5 ms |"
+    assert head == "| gait | 5 substeps (10 ms) | 10 substeps (5 ms) | 5->10 | MuJoCo 0.5 ms |"
     assert rule == "|---" * 5 + "|"
     gaits = [r.split(" | ")[0][2:] for r in rows[:-1]]
     assert gaits[0] == "sidewinding_w1" and "zero" not in gaits
     assert all(len(r.split(" | ")) == 5 for r in rows[:-1])  # every row has MuJoCo's cell
     assert rows[-1].startswith("| wall s |") and "smallest substep count" in out
+
+
+def test_a_subset_of_gaits_and_mujocos_own_change_when_its_step_halves(monkeypatch, capsys):
+    pytest.importorskip("mujoco")
+    from bench import substeps
+
+    monkeypatch.setattr(sys, "argv", ["substeps.py", "--gaits", "rolling,rectilinear",
+                                      "--substeps", "5", "10", "--replicas", "2", "--steps", "4",
+                                      "--mujoco", "0.001", "0.0005"])
+    substeps.main()
+    head, _, *rows = [line for line in capsys.readouterr().out.splitlines()
+                      if line.startswith("|")]
+    assert head.endswith("| MuJoCo 1 ms | MuJoCo 0.5 ms | MuJoCo 1->0.5 ms |")
+    assert [r.split(" | ")[0][2:] for r in rows[:-1]] == ["rolling", "rectilinear"]
+    for r in rows[:-1]:  # MuJoCo's change: the relative change of its two means (printed to 0.1)
+        *_, a, b, rel = r.rstrip(" |").split(" | ")
+        ma, mb = float(a.split(" ± ")[0]), float(b.split(" ± ")[0])
+        scale = max(abs(mb), 1.0)
+        assert abs(float(rel.rstrip(" ✗%")) - 100 * abs(mb - ma) / scale) <= 10 / scale + 0.5
+
+
+def test_an_unknown_gait_is_named(monkeypatch, capsys):
+    from bench import substeps
+
+    monkeypatch.setattr(sys, "argv", ["substeps.py", "--gaits", "rolling,crawl"])
+    with pytest.raises(SystemExit):
+        substeps.main()
+    assert "unknown gait(s) crawl" in capsys.readouterr().err
