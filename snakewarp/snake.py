@@ -10,12 +10,12 @@ Defaults describe a robot of plausible size and strength (the paper gives no num
   straight out (3 x 0.25 kg x 9.81 m/s^2 x ~0.2 m lever), enough to raise a loop off the ground
   for sidewinding, not enough to hold the whole body up as a rigid beam;
 * rubber-on-floor Coulomb friction (static 0.8 > dynamic 0.6) and little bounce;
-* 20 physics substeps per 50 ms control step (2.5 ms): doubling them changes the mean fitness
-  of every reference gait by <= 7 % (sidewinding_w1, within its standard error) except
-  sidewinding_w1.5, whose 9 s mean measures when a chaotic transient ends (56 %; its locked
-  speed agrees at 20, 40 and 80) (bench/substeps.py, table in snakewarp/physics/README.md), at
-  ~70 ms of CPU per 9 s trial; rolling moves 4 %, and 40 substeps (2x the cost) do not
-  converge it (16 % from 40 to 80);
+* 20 physics substeps per 50 ms control step (2.5 ms): from 20 to 40 the reference gaits'
+  16-copy means move by 0-8 %, the two chaotic sidewinders' by 16 and 20 %; no count up to 320
+  meets the 5 % doubling rule for every gait, nor does MuJoCo above 0.1 ms, and at 2.5 ms the
+  gaits are as close to MuJoCo's at 0.05 ms as MuJoCo's own at 0.25-0.5 ms (the median gait).
+  ``substeps=80`` for results that must not depend on the step, at 4x the time (bench/substeps.py;
+  snakewarp/physics/README.md, "Substep convergence");
 * at most 12 active-set sweeps of the joint solve per substep (``solver_sweeps``; 3.5 are used
   on average);
 * servos without a speed limit: constant desired poses settle without one (all but 2 of the
