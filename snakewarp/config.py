@@ -9,12 +9,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from lpcsg import GPConfig
 from snakewarp.rundir import read_json
-from snakewarp.scene import SCENES
+from snakewarp.scene import SCENES, Scene
 from snakewarp.snake import SnakeConfig
 
 
@@ -114,6 +115,16 @@ class EvolveConfig(BaseModel):
             raise ValueError(f"scene_boxes are only used with scene {CUSTOM_SCENE}, "
                              f"not with the built-in scene {self.scene!r}")
         return self
+
+    @model_validator(mode="after")
+    def _boxes_clear_the_start(self) -> EvolveConfig:
+        if self.scene_boxes:
+            self.custom_scene().check_start(self.snake, box_name="scene_boxes.{}")
+        return self
+
+    def custom_scene(self) -> Scene:
+        """The Scene of ``scene_boxes`` (a custom scene's geometry)."""
+        return Scene(self.scene, np.array([[b.min, b.max] for b in self.scene_boxes], np.float32))
 
     @model_validator(mode="after")
     def _resampling_is_consistent(self) -> EvolveConfig:

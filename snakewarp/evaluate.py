@@ -57,7 +57,7 @@ class SnakeEvaluator:
         """The evaluator of a run's settings (robot, scene, fitness, damage, device)."""
         scene = cfg.scene
         if cfg.scene_boxes:  # a custom scene
-            scene = Scene(cfg.scene, np.array([[b.min, b.max] for b in cfg.scene_boxes]))
+            scene = cfg.custom_scene()
         return cls(cfg.snake, scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device,
                    cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample)
 

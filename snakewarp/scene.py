@@ -36,12 +36,17 @@ def _square_ring(inner: float, outer: float, z0: float, z1: float) -> list[np.nd
 def _scatter(
     rng: np.random.Generator,
     n: int,
-    r_in: float,
-    r_out: float,
+    snake: SnakeConfig,
     size: tuple[float, float],
     height: tuple[float, float],
 ) -> list[np.ndarray]:
-    """n boxes standing on the ground at uniform positions in the annulus r_in..r_out."""
+    """n boxes standing on the ground at uniform positions in the annulus 0.6-1.2 L around the
+    start; for a snake too short for that to clear its starting pose (under ~11 spheres with the
+    pile's boxes), the annulus starts where the largest box clears it and is 0.6 L wide."""
+    length = snake.body_length_m
+    clear = np.hypot(0.5 * length, snake.radius_m) + size[1] / np.sqrt(2.0)
+    r_in = max(0.6 * length, 1.01 * clear)
+    r_out = max(1.2 * length, r_in + 0.6 * length)
     out = []
     for _ in range(n):
         r = np.sqrt(rng.uniform(r_in**2, r_out**2))
@@ -67,6 +72,39 @@ class Scene:
         b.setflags(write=False)
         object.__setattr__(self, "boxes", b)
 
+    def start_overlap(self, snake: SnakeConfig, drop_height_m: float = 0.0
+                      ) -> tuple[int, int, float] | None:
+        """The deepest overlap of a box with the snake's starting pose
+        (``SnakeConfig.start_centres_m``): (box index, segment, depth in m), or None where every
+        box clears it (touching is clear; 1 um of slack for float32 corners)."""
+        if not len(self.boxes):
+            return None
+        c = snake.start_centres_m(drop_height_m)[:, None]  # [segments, 1, 3]
+        lo, hi = self.boxes[None, :, 0].astype(float), self.boxes[None, :, 1].astype(float)
+        gap = np.linalg.norm(c - np.clip(c, lo, hi), axis=-1)  # [segments, boxes], 0 inside
+        inside = np.minimum(c - lo, hi - c).min(axis=-1)  # distance to the nearest face inside
+        depth = snake.radius_m - np.where(gap > 0.0, gap, -inside)
+        seg, box = np.unravel_index(np.argmax(depth), depth.shape)
+        return (int(box), int(seg), float(depth[seg, box])) if depth[seg, box] > 1e-6 else None
+
+    def check_start(self, snake: SnakeConfig, drop_height_m: float = 0.0,
+                    box_name: str = "box {}") -> None:
+        """ValueError naming the box (``box_name`` formatted with its index) that overlaps the
+        snake's starting pose, its corners, the segment and the depth: a snake started inside
+        an obstacle is flung out of it (tens of m/s), so no trial of it means anything."""
+        hit = self.start_overlap(snake, drop_height_m)
+        if hit is None:
+            return
+        box, seg, depth = hit
+        lo, hi = (", ".join(f"{v:g}" for v in corner) for corner in self.boxes[box])
+        raise ValueError(
+            f"scene {self.name!r}: {box_name.format(box)} (min ({lo}), max ({hi})) overlaps "
+            f"segment {seg} of the snake's starting pose by {depth * 1e3:.1f} mm; the snake "
+            f"starts straight along +x, {snake.n_segments} spheres of radius {snake.radius_m:g} m "
+            f"centred on the origin (x from {-0.5 * snake.body_length_m:g} to "
+            f"{0.5 * snake.body_length_m:g} m), resting on the ground: move the box or change the "
+            f"snake")
+
     @classmethod
     def flat(cls) -> Scene:
         """The unconstrained environment: ground plane only."""
@@ -90,14 +128,13 @@ class Scene:
 
     @classmethod
     def challenging(cls, snake: SnakeConfig, seed: int = 0) -> Scene:
-        """Section 4.2: 40 small boxes scattered from ``seed`` on a ring 0.6-1.2 L from the start,
+        """Section 4.2: 40 small boxes scattered from ``seed`` on a ring 0.6-1.2 L from the start
+        (``_scatter``: further out for short snakes),
         then a square wall 0.5 D high (inner half-side 1.3 L), then a flight of 3 stairs, each
         0.33 D high and 0.15 L deep, rising outwards from half-side 1.45 L to a plateau at 3 L."""
         d, length = 2 * snake.radius_m, snake.body_length_m
         rng = np.random.default_rng(seed)
-        boxes = _scatter(
-            rng, 40, 0.6 * length, 1.2 * length, (0.3 * d, 0.8 * d), (0.2 * d, 0.5 * d)
-        )
+        boxes = _scatter(rng, 40, snake, (0.3 * d, 0.8 * d), (0.2 * d, 0.5 * d))
         boxes += _square_ring(1.3 * length, 1.3 * length + d, 0.0, 0.5 * d)
         for k in range(3):
             boxes += _square_ring((1.45 + 0.15 * k) * length, 3.0 * length, 0.0, (k + 1) * 0.33 * d)
@@ -106,10 +143,11 @@ class Scene:
     @classmethod
     def pile(cls, snake: SnakeConfig, seed: int = 0) -> Scene:
         """Fig. 11: a pile of boxes around the start: 90 boxes 0.5-1.5 D wide and 0.3-1.2 D high
-        on a ring 0.6-1.2 L out, and 30 more stacked on top of randomly chosen ones."""
-        d, length = 2 * snake.radius_m, snake.body_length_m
+        on a ring 0.6-1.2 L out (``_scatter``: further out for short snakes), and 30 more stacked
+        on top of randomly chosen ones."""
+        d = 2 * snake.radius_m
         rng = np.random.default_rng(seed)
-        base = _scatter(rng, 90, 0.6 * length, 1.2 * length, (0.5 * d, 1.5 * d), (0.3 * d, 1.2 * d))
+        base = _scatter(rng, 90, snake, (0.5 * d, 1.5 * d), (0.3 * d, 1.2 * d))
         top = []
         for k in rng.integers(0, len(base), 30):
             lo, hi = base[k]

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
@@ -96,6 +97,13 @@ class SnakeConfig(BaseModel):
     def body_length_m(self) -> float:
         """Length of the straight chain, tip to tip (n_segments diameters)."""
         return 2.0 * self.radius_m * self.n_segments
+
+    def start_centres_m(self, drop_height_m: float = 0.0) -> np.ndarray:
+        """float64 [n_segments, 3]: the sphere centres of the starting pose (m), as the physics
+        places them: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0,
+        resting on the ground z = 0, lifted by ``drop_height_m``."""
+        x = (0.5 * (self.n_segments - 1) - np.arange(self.n_segments)) * 2.0 * self.radius_m
+        return np.stack([x, np.zeros_like(x), np.full_like(x, self.radius_m + drop_height_m)], 1)
 
     @property
     def trial_s(self) -> float:

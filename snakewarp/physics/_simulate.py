@@ -259,7 +259,9 @@ def simulate(
         ``max_joint_excess_rad`` and ``max_speed_m_s`` are the worst at the end of any substep
         instead of at the control-step samples (the tests' check; the other results are the
         same).
-    Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0.
+    Initial pose: straight along +x, head (segment 0) at +x, centre of mass at x = y = 0
+    (``SnakeConfig.start_centres_m``); a scene box that overlaps it is refused with a ValueError
+    that names the box (``Scene.check_start``).
     """
     snake = SnakeConfig() if snake is None else snake
     scene = Scene.flat() if scene is None else scene
@@ -278,6 +280,7 @@ def simulate(
         if not 0 <= int(j) < snake.n_joints:
             raise ValueError(f"simulate: dead joint {j} outside 0..{snake.n_joints - 1}")
         dead[int(j)] = 1
+    scene.check_start(snake, float(drop_height_m))
     boxes = np.asarray(scene.boxes, dtype=np.float32).reshape(-1, 2, 3)
     n_boxes = boxes.shape[0]
     # Warp arrays must not be empty-shaped in a launch; a dummy box is never looked at (n_boxes=0)

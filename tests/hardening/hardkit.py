@@ -84,17 +84,17 @@ NAME_VALUES = ["GP", "STM", "STM1", "STM2", "OP1", "OP2", "VAR", "CONST_x10", "C
                "X", "_", "a-b", "ns:STM"]
 
 
-def _mutate_tree(xml: str, data) -> str:
+def _mutate_tree(xml: str, draw) -> str:
     """Element-level damage to a real tree: drop, rename, wrong alt/nt, extra text, swaps."""
     root = etree.fromstring(xml)
-    for _ in range(data.draw(st.integers(1, 3), label="n_tree_mutations")):
+    for _ in range(draw(st.integers(1, 3))):
         elems = list(root.iter())
-        e = elems[data.draw(st.integers(0, len(elems) - 1), label="element")]
-        op = data.draw(st.sampled_from(["drop", "rename", "alt", "nt", "attr", "text", "tail",
-                                        "swap", "duplicate", "wrap", "strip-attrs"]), label="op")
+        e = elems[draw(st.integers(0, len(elems) - 1))]
+        op = draw(st.sampled_from(["drop", "rename", "alt", "nt", "attr", "text", "tail",
+                                        "swap", "duplicate", "wrap", "strip-attrs"]))
         parent = e.getparent()
         if op == "drop" and parent is not None:
-            if data.draw(st.booleans(), label="keep_tail") and e.tail:
+            if draw(st.booleans()) and e.tail:
                 prev = e.getprevious()
                 if prev is not None:
                     prev.tail = (prev.tail or "") + e.tail
@@ -102,25 +102,24 @@ def _mutate_tree(xml: str, data) -> str:
                     parent.text = (parent.text or "") + e.tail
             parent.remove(e)
         elif op == "rename":
-            name = data.draw(st.sampled_from(NAME_VALUES), label="tag")
+            name = draw(st.sampled_from(NAME_VALUES))
             e.tag = name.replace("ns:", "{urn:x}")
         elif op == "alt":
-            e.set("alt", data.draw(st.sampled_from(ALT_VALUES), label="alt"))
+            e.set("alt", draw(st.sampled_from(ALT_VALUES)))
         elif op == "nt":
-            if data.draw(st.booleans(), label="delete_nt"):
+            if draw(st.booleans()):
                 e.attrib.pop("nt", None)
             else:
-                e.set("nt", data.draw(st.sampled_from(NAME_VALUES[:-1]), label="nt"))
+                e.set("nt", draw(st.sampled_from(NAME_VALUES[:-1])))
         elif op == "attr":
-            e.set(data.draw(st.sampled_from(["extra", "alt2", "id"]), label="attr"), "1")
+            e.set(draw(st.sampled_from(["extra", "alt2", "id"])), "1")
         elif op == "text":
-            e.text = data.draw(st.sampled_from(["", " ", "(", "sin", " ; ", "x"]), label="text") \
+            e.text = draw(st.sampled_from(["", " ", "(", "sin", " ; ", "x"])) \
                 + (e.text or "")
         elif op == "tail" and parent is not None:
-            e.tail = (e.tail or "") + data.draw(st.sampled_from([" ", ")", " ; ", "z"]),
-                                                label="tail")
+            e.tail = (e.tail or "") + draw(st.sampled_from([" ", ")", " ; ", "z"]))
         elif op == "swap" and len(elems) > 2:
-            other = elems[data.draw(st.integers(1, len(elems) - 1), label="other")]
+            other = elems[draw(st.integers(1, len(elems) - 1))]
             if e is not root and other is not e and e not in other.iterancestors() \
                     and other not in e.iterancestors():
                 ce, co = lpcsg.clone(e), lpcsg.clone(other)
@@ -131,7 +130,7 @@ def _mutate_tree(xml: str, data) -> str:
         elif op == "duplicate" and parent is not None:
             parent.insert(parent.index(e), lpcsg.clone(e))
         elif op == "wrap" and parent is not None:
-            w = etree.Element(data.draw(st.sampled_from(NAME_VALUES[:9]), label="wrapper"),
+            w = etree.Element(draw(st.sampled_from(NAME_VALUES[:9])),
                               nt="STM", alt="0")
             i = parent.index(e)
             w.tail, e.tail = e.tail, None
@@ -143,22 +142,21 @@ def _mutate_tree(xml: str, data) -> str:
     return etree.tostring(root, encoding="unicode")
 
 
-def _mutate_text(text: str, data) -> str:
+def _mutate_text(text: str, draw) -> str:
     """Character-level damage: truncation, inserted markup pieces, deleted or repeated spans."""
-    for _ in range(data.draw(st.integers(1, 4), label="n_text_mutations")):
-        i = data.draw(st.integers(0, len(text)), label="at")
-        op = data.draw(st.sampled_from(["truncate", "insert", "delete", "repeat", "replace"]),
-                       label="text_op")
+    for _ in range(draw(st.integers(1, 4))):
+        i = draw(st.integers(0, len(text)))
+        op = draw(st.sampled_from(["truncate", "insert", "delete", "repeat", "replace"]))
         if op == "truncate":
             text = text[:i]
         elif op == "insert":
-            text = text[:i] + data.draw(st.sampled_from(XML_PIECES), label="piece") + text[i:]
+            text = text[:i] + draw(st.sampled_from(XML_PIECES)) + text[i:]
         elif op == "delete":
-            text = text[:i] + text[i + data.draw(st.integers(1, 40), label="n") :]
+            text = text[:i] + text[i + draw(st.integers(1, 40)) :]
         elif op == "repeat":
             text = text[:i] + text[i : i + 60] + text[i:]
         else:
-            text = text[:i] + data.draw(st.sampled_from(XML_PIECES), label="piece") + text[i + 1:]
+            text = text[:i] + draw(st.sampled_from(XML_PIECES)) + text[i + 1:]
     return text
 
 
@@ -166,34 +164,25 @@ def _mutate_text(text: str, data) -> str:
 def genotype_xml(draw, pool: Sequence[str]) -> tuple[str, str | bytes]:
     """(kind, document): a mutated serialisation of a real tree, or broken input."""
     kind = draw(st.sampled_from(["tree-mutation", "text-mutation", "truncation", "both",
-                                 "random-text", "random-bytes", "pieces"]), label="kind")
-    xml = draw(st.sampled_from(list(pool)), label="tree")
-    data = _Drawer(draw)
+                                 "random-text", "random-bytes", "pieces"]))
+    xml = draw(st.sampled_from(list(pool)))
     if kind == "tree-mutation":
-        doc: str | bytes = _mutate_tree(xml, data)
+        doc: str | bytes = _mutate_tree(xml, draw)
     elif kind == "text-mutation":
-        doc = _mutate_text(xml, data)
+        doc = _mutate_text(xml, draw)
     elif kind == "truncation":
-        doc = xml[: draw(st.integers(0, len(xml)), label="cut")]
+        doc = xml[: draw(st.integers(0, len(xml)))]
     elif kind == "both":
-        doc = _mutate_text(_mutate_tree(xml, data), data)
+        doc = _mutate_text(_mutate_tree(xml, draw), draw)
     elif kind == "random-text":
-        doc = draw(st.text(max_size=400), label="text")
+        doc = draw(st.text(max_size=400))
     elif kind == "random-bytes":
-        doc = draw(st.binary(max_size=400), label="bytes")
+        doc = draw(st.binary(max_size=400))
     else:
-        doc = "".join(draw(st.lists(st.sampled_from(XML_PIECES + NAME_VALUES), max_size=40),
-                           label="pieces"))
-    if isinstance(doc, str) and draw(st.booleans(), label="as_bytes"):
+        doc = "".join(draw(st.lists(st.sampled_from(XML_PIECES + NAME_VALUES), max_size=40)))
+    if isinstance(doc, str) and draw(st.booleans()):
         doc = doc.encode("utf-8")
     return kind, doc
-
-
-class _Drawer:
-    """``data.draw`` for helpers written against ``st.data()``, inside an ``st.composite``."""
-
-    def __init__(self, draw):
-        self.draw = lambda s, label=None: draw(s, label=label)
 
 
 #: A TreeError must say where: a line/column, an element path, or which limit/type.
@@ -339,7 +328,7 @@ _real_box = st.builds(lambda lo, size: {"min": lo, "max": [a + b for a, b in zip
 _box = st.one_of(_real_box, _real_box, st.fixed_dictionaries({"min": _corner, "max": _corner}),
                  st.dictionaries(st.sampled_from(["min", "max", "colour", "size"]), _corner,
                                  max_size=3), _values)
-VALID_SCENE = "boxes:\n  - {min: [0.5, -1, 0], max: [0.6, 1, 0.1]}\n  - {min: [-1, 0, 0], max: [1, 0.2, 0.05]}\n"
+VALID_SCENE = "boxes:\n  - {min: [0.8, -1, 0], max: [0.9, 1, 0.1]}\n  - {min: [-1, 0.1, 0], max: [1, 0.2, 0.05]}\n"
 
 
 @st.composite
@@ -387,7 +376,12 @@ def check_scene(path: Path) -> str:
         assert any(f": {k}" in rest or f"; {k}" in rest for k in named), \
             f"ConfigError names no field: {msg!r}"
         return "ConfigError"
-    cfg = merge(EvolveConfig(), over)  # the boxes make a valid custom scene
+    try:
+        cfg = merge(EvolveConfig(), over)  # the boxes make a valid custom scene
+    except ConfigError as e:  # unless one overlaps the snake's starting pose, which is named
+        assert re.search(r"scene_boxes\.\d+ \(min .*\) overlaps segment \d+ of the snake's "
+                         r"starting pose", str(e)), str(e)
+        return "ConfigError"
     assert cfg.scene == "custom" and cfg.scene_boxes
     for b in cfg.scene_boxes:
         assert all(lo <= hi and abs(lo) <= 1e4 and abs(hi) <= 1e4 for lo, hi in zip(b.min, b.max))

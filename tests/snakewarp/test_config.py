@@ -60,7 +60,7 @@ def test_unknown_device_is_refused_with_the_forms_named(device):
         EvolveConfig(device=device)
 
 
-WALL = "boxes:\n  - {min: [0.5, -1, 0], max: [0.6, 1, 0.1]}\n"
+WALL = "boxes:\n  - {min: [0.8, -1, 0], max: [0.9, 1, 0.1]}\n"
 
 
 def test_scene_file_becomes_a_custom_scene_kept_in_the_config(tmp_path):
@@ -74,7 +74,7 @@ def test_scene_file_becomes_a_custom_scene_kept_in_the_config(tmp_path):
     # the resolved config carries the geometry, so the run does not depend on the file
     again = EvolveConfig.model_validate_json(c.model_dump_json())
     box = SnakeEvaluator.from_config(again).scene.boxes
-    assert box == pytest.approx(np.array([[[0.5, -1.0, 0.0], [0.6, 1.0, 0.1]]]))
+    assert box == pytest.approx(np.array([[[0.8, -1.0, 0.0], [0.9, 1.0, 0.1]]]))
     # back to a built-in scene: the boxes go
     assert merge(c, scene_overrides("tunnel")).scene_boxes == []
 
@@ -115,6 +115,21 @@ def test_missing_scene_file_and_inconsistent_custom_scene_are_refused(tmp_path):
         merge(EvolveConfig(), {"scene_boxes": [{"min": [0, 0, 0], "max": [1, 1, 1]}]})
     with pytest.raises(ConfigError, match="unknown scene 'moon'.*scene file"):
         merge(EvolveConfig(), scene_overrides("moon"))
+
+
+def test_a_custom_scene_that_overlaps_the_starting_pose_is_refused(tmp_path):
+    from snakewarp.config import scene_overrides
+
+    p = tmp_path / "arena.yaml"
+    p.write_text("boxes:\n  - {min: [2, 2, 0], max: [3, 3, 1]}\n"
+                 "  - {min: [0.5, -1, 0], max: [0.6, 1, 0.1]}\n")
+    over = scene_overrides(str(p))  # valid boxes: where the snake starts is not known yet
+    with pytest.raises(ConfigError, match=r"scene_boxes.1 \(min \(0.5, -1, 0\), max \(0.6, 1, "
+                                          r"0.1\)\) overlaps segment 1 of the snake's starting "
+                                          r"pose by 50.0 mm"):
+        merge(EvolveConfig(), over)
+    # a shorter snake clears it: the check follows the robot
+    assert merge(EvolveConfig(), {**over, "snake.n_segments": 5}).scene == "custom"
 
 
 def test_an_experiment_preset_names_its_scene_over_a_custom_one(tmp_path):

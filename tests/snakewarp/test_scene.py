@@ -35,17 +35,70 @@ def test_every_named_scene_builds_valid_boxes(name):
     assert np.all(b[:, 1] >= b[:, 0])
     assert np.all(b[:, 0, 2] >= 0.0)  # nothing below the ground
     # the initial straight pose (|x| <= L/2, on the ground) is clear of every box
-    seg = np.stack(
-        [
-            np.linspace(L / 2 - SNAKE.radius_m, -L / 2 + SNAKE.radius_m, 15),
-            np.zeros(15),
-            np.full(15, SNAKE.radius_m),
-        ],
-        axis=1,
-    )
+    seg = SNAKE.start_centres_m()
     if len(b):
         closest = np.clip(seg[:, None], b[None, :, 0], b[None, :, 1])
         assert np.linalg.norm(seg[:, None] - closest, axis=-1).min() > SNAKE.radius_m
+    assert scene.start_overlap(SNAKE) is None
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_every_named_scene_clears_the_start_of_any_snake(name):
+    """The scenes scale with the snake; the random rings move out for short snakes (under ~11
+    spheres the pile's largest boxes would reach the starting pose)."""
+    for n in (2, 3, 5, 8, 11, 15, 40, 64):
+        for r in (0.01, 0.05, 0.3):
+            snake = SnakeConfig(n_segments=n, radius_m=r)
+            for seed in range(3):
+                assert Scene.by_name(name, snake, seed).start_overlap(snake) is None, (n, r, seed)
+
+
+def test_start_centres_are_where_the_physics_starts_the_snake():
+    from snakewarp.physics import simulate
+
+    snake = SnakeConfig(n_segments=6, n_steps=1)
+    r = simulate(np.zeros((1, 1, 5, 2), np.float32), snake, record="segments",
+                 drop_height_m=0.2)
+    assert r.segments[0, 0] == pytest.approx(snake.start_centres_m(0.2), abs=1e-6)
+    assert snake.start_centres_m()[0, 0] > 0  # the head at +x
+
+
+@pytest.mark.parametrize(
+    ("box", "segment", "depth"),
+    [
+        ([[-0.1, -0.2, 0.0], [0.1, 0.2, 0.3]], 7, 0.10),  # through the middle: centre inside
+        ([[0.5, -0.2, 0.02], [0.9, 0.2, 0.3]], 0, 0.08),  # over the head
+        ([[-1.0, -0.01, 0.0], [1.0, 0.01, 0.02]], 0, 0.02),  # a slab under every sphere
+        ([[0.7499, -1.0, 0.0], [1.0, 1.0, 1.0]], 0, 1e-4),  # 0.1 mm into the head
+    ],
+    ids=["middle", "head", "slab", "a-tenth-of-a-mm"],
+)
+def test_a_box_in_the_starting_pose_is_named(box, segment, depth):
+    scene = Scene("mine", np.array([box], np.float32))
+    hit = scene.start_overlap(SNAKE)
+    assert hit is not None and hit[:2] == (0, segment)
+    assert hit[2] == pytest.approx(depth, abs=2e-6)
+    with pytest.raises(ValueError, match=rf"scene 'mine': box 0 \(min .*\) overlaps segment "
+                                         rf"{segment} of the snake's starting pose by"):
+        scene.check_start(SNAKE)
+
+
+def test_a_box_touching_the_start_or_below_a_dropped_snake_is_clear():
+    head = SNAKE.start_centres_m()[0, 0] + SNAKE.radius_m
+    touching = Scene("t", np.array([[[head, -1.0, 0.0], [head + 1.0, 1.0, 1.0]]], np.float32))
+    assert touching.start_overlap(SNAKE) is None
+    slab = Scene("s", np.array([[[-1.0, -1.0, 0.0], [1.0, 1.0, 0.05]]], np.float32))
+    assert slab.start_overlap(SNAKE) is not None
+    assert slab.start_overlap(SNAKE, drop_height_m=0.05) is None  # dropped onto it
+
+
+def test_simulate_refuses_a_start_inside_a_box():
+    """Started inside a box the chain was flung out at 112 m/s with 1,375 J; now it is named."""
+    from snakewarp.physics import simulate
+
+    scene = Scene("mine", np.array([[[-0.1, -0.2, 0.0], [0.1, 0.2, 0.3]]], np.float32))
+    with pytest.raises(ValueError, match="box 0 .* overlaps segment 7 .* by 100.0 mm"):
+        simulate(np.zeros((1, 2, 14, 2), np.float32), SNAKE, scene=scene)
 
 
 def test_unknown_scene_lists_the_valid_ones():
