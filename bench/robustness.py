@@ -1,12 +1,13 @@
 """No NaN or runaway beyond the tests: many more extreme angle tables, on any device and build.
 
     python bench/robustness.py [--device cuda:0] [--precise] [--seeds 10 11 12 13 14 15 16 17]
-                               [--tables 1024] [--steps 30] [--full 1024]
+                               [--tables 1024] [--steps 30] [--full 1024] [--scene clutter]
 
 The tests' extreme tables (``_extreme_tables`` of tests/snakewarp/test_physics.py: random,
 bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of ``--steps``
 control steps, ``--tables`` of them per seed, then ``--full`` of them as whole trials (seed 0), on
-the flat ground. Prints per set whether every output is finite, the fastest sphere (m/s), the
+the flat ground, in a scene of ``snakewarp.scene.SCENES`` (``--scene``), or in ``clutter``: 40
+random boxes right around the start, drawn from each set's seed (``clutter``). Prints per set whether every output is finite, the fastest sphere (m/s), the
 largest energy (J), the deepest overlap (mm), the largest joint excess (mrad) and the largest
 share of servo-substeps over their torque limit, beside the tests' bounds
 (``snakewarp.physics.tolerances``: 10 m/s, 100 J, 5 mm, 100 mrad). Speed, overlap and excess
@@ -29,7 +30,28 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "snakewarp")]
 from bench.adversary import BOUNDS, bounds_text, harms  # noqa: E402
 from bench.throughput import add_precise_option  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
+from snakewarp.scene import SCENES, Scene  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
+
+
+def clutter(snake: SnakeConfig, seed: int, n: int = 40) -> Scene:
+    """n boxes 0.5-2 D wide and 0.2-1.5 D high within 0.4 m of the snake's starting pose and
+    clear of it, a third of them stacked on an earlier one (overhangs, edges, corners and gaps
+    narrower than a sphere), drawn from ``seed``: obstacles the snake meets from the first step,
+    which the built-in scenes keep 0.6 L away."""
+    rng = np.random.default_rng(seed)
+    d, half = 2 * snake.radius_m, 0.5 * snake.body_length_m
+    boxes: list[np.ndarray] = []
+    while len(boxes) < n:
+        size = np.append(rng.uniform(0.5 * d, 2.0 * d, 2), rng.uniform(0.2 * d, 1.5 * d))
+        centre = np.array([rng.uniform(-half - 0.4, half + 0.4), rng.uniform(-0.4, 0.4)])
+        lo = np.append(centre - size[:2] / 2, 0.0)
+        if boxes and rng.random() < 1 / 3:
+            lo[2] = boxes[rng.integers(len(boxes))][1, 2]
+        box = np.stack([lo, lo + size])
+        if Scene("clutter", box[None]).start_overlap(snake) is None:
+            boxes.append(box)
+    return Scene("clutter", np.array(boxes, np.float32))
 
 
 def main(argv=None) -> int:
@@ -42,13 +64,20 @@ def main(argv=None) -> int:
     ap.add_argument("--tables", type=int, default=1024, help="tables per seed")
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--full", type=int, default=1024, help="whole-trial tables (0: none)")
+    ap.add_argument("--scene", default="flat", choices=[*SCENES, "clutter"],
+                    help="where (clutter: random boxes around the start, one scene per seed)")
     args = ap.parse_args(argv)
+
+    def scene(snake: SnakeConfig, seed: int) -> Scene:
+        return clutter(snake, seed) if args.scene == "clutter" else Scene.by_name(
+            args.scene, snake, seed)
+
     short = SnakeConfig(n_steps=args.steps, fast_math=not args.precise)
     sets = [(f"seed {seed}, {args.steps} steps", short, seed, args.tables) for seed in args.seeds]
     if args.full:
         sets.append(("seed 0, full trials", SnakeConfig(fast_math=not args.precise), 0, args.full))
-    print(f"# {args.device}{', precise GPU build' if args.precise else ''}: extreme tables "
-          f"(bounds {bounds_text()})")
+    print(f"# {args.device}{', precise GPU build' if args.precise else ''}: extreme tables, "
+          f"scene {args.scene} (bounds {bounds_text()})")
     print("| set | tables | finite | fastest m/s | most J | deepest overlap mm "
           "| joint excess mrad | servo-substeps over the limit, worst snake | beyond | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -56,7 +85,7 @@ def main(argv=None) -> int:
     for name, snake, seed, n in sets:
         tables = _extreme_tables(snake, np.random.default_rng(seed), n)
         t0 = time.perf_counter()
-        r = simulate(tables, snake, device=args.device, audit=True)
+        r = simulate(tables, snake, scene=scene(snake, seed), device=args.device, audit=True)
         secs = time.perf_counter() - t0
         finite = all(np.isfinite(np.asarray(v)).all() for v in (
             r.com, r.energy_j, r.max_speed_m_s, r.max_penetration_m, r.max_joint_excess_rad,

@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository root, for bench/
 
 import bench.robustness as rb  # noqa: E402
@@ -20,3 +22,25 @@ def test_robustness_bench_passes_on_the_cpu_and_names_a_broken_bound(capsys, mon
     assert rb.main(args) == 1
     out = capsys.readouterr().out
     assert "| overlap |" in out and "1 set(s) beyond the bounds" in out
+
+
+def test_clutter_surrounds_the_start_without_touching_it_and_the_bounds_hold_there(capsys):
+    """The clutter scene: boxes the snake meets from the first step (within 0.4 m of its
+    starting pose), none overlapping that pose, some stacked; extreme tables there keep the
+    bounds (64 scenes x 57 full trials did in the sixteenth session: 85.8 mrad at most)."""
+    from snakewarp.snake import SnakeConfig
+
+    snake = SnakeConfig()
+    scene = rb.clutter(snake, seed=5)
+    b = scene.boxes
+    assert b.shape == (40, 2, 3) and scene.start_overlap(snake) is None
+    start = snake.start_centres_m()
+    gap = np.linalg.norm(start[:, None] - np.clip(start[:, None], b[None, :, 0], b[None, :, 1]),
+                         axis=-1).min(axis=0) - snake.radius_m  # each box's clearance, m
+    assert gap.min() > 0 and np.median(gap) < 0.4 and (b[:, 0, 2] > 0).any()  # some stacked
+    assert np.array_equal(b, rb.clutter(snake, seed=5).boxes)
+    assert not np.array_equal(b, rb.clutter(snake, seed=6).boxes)
+    assert rb.main(["--scene", "clutter", "--seeds", "3", "4", "--tables", "8", "--steps", "30",
+                    "--full", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "scene clutter" in out and "all within the bounds" in out
