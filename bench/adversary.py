@@ -45,10 +45,12 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 import lpcsg  # noqa: E402
-from snakewarp.config import EvolveConfig, merge  # noqa: E402
+from snakewarp.config import CUSTOM_SCENE, EvolveConfig, merge  # noqa: E402
 from snakewarp.evaluate import SnakeEvaluator  # noqa: E402
 from snakewarp.physics import Rollout, tolerances  # noqa: E402
 from snakewarp.runner import evaluator_key, run_until_done, start_run  # noqa: E402
+from snakewarp.scene import Scene  # noqa: E402
+from snakewarp.snake import SnakeConfig  # noqa: E402
 
 #: the tests' bounds (``snakewarp.physics.tolerances``) in the harms' units
 BOUNDS = {"speed": tolerances.MAX_SPEED_M_S, "energy": tolerances.MAX_ENERGY_J,
@@ -99,7 +101,9 @@ def main(argv=None) -> int:
     ap.add_argument("--generations", type=int, default=40)
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--substeps", type=int, default=None, help="default: SnakeConfig's")
-    ap.add_argument("--scene", default="flat", help="a scene of snakewarp.scene.SCENES")
+    ap.add_argument("--scene", default="flat",
+                    help="a scene of snakewarp.scene.SCENES, or clutter (Scene.clutter of seed "
+                         "SEED: random boxes right around the start)")
     ap.add_argument("--damage", type=int, default=0, help="dead joints, evenly spread")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--seed", type=int, default=0, help="run K has seed SEED + K")
@@ -112,16 +116,22 @@ def main(argv=None) -> int:
     seeds = [] if args.seed_runs is None else [
         p.read_text() for p in sorted(Path(args.seed_runs).glob("**/best.xml"))]
 
+    scene = {"scene": args.scene}
+    if args.scene == "clutter":  # a custom scene: its boxes go into every run's config
+        boxes = Scene.clutter(SnakeConfig(), args.seed).boxes
+        scene = {"scene": CUSTOM_SCENE, "scene_boxes": [
+            {"min": lo.tolist(), "max": hi.tolist()} for lo, hi in boxes]}
     cfgs = [merge(EvolveConfig(), {
         "device": args.device, "seed": args.seed + k, "gp.population_size": args.population,
         "gp.max_generations": args.generations, "gp.target_fitness": float("inf"),
-        "snake.n_steps": args.steps, "snake.substeps": args.substeps, "scene": args.scene,
+        "snake.n_steps": args.steps, "snake.substeps": args.substeps, **scene,
         "damage": args.damage,
     }) for k in range(args.runs)]
     cfg = cfgs[0]
     skip = round(args.skip_s / cfg.snake.dt_control_s)
-    evaluator = HarmEvaluator(args.harm, skip, cfg.snake, cfg.scene, cfg.scene_seed, cfg.fitness,
-                              cfg.damage, cfg.device, audit=True)
+    evaluator = HarmEvaluator(args.harm, skip, cfg.snake,
+                              cfg.custom_scene() if cfg.scene_boxes else cfg.scene,
+                              cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device, audit=True)
     grammar_text = (ROOT / "grammars" / "snake.bnf").read_text()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(args.out) if args.out else Path(tmp)

@@ -7,7 +7,7 @@ The tests' extreme tables (``_extreme_tables`` of tests/snakewarp/test_physics.p
 bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of ``--steps``
 control steps, ``--tables`` of them per seed, then ``--full`` of them as whole trials (seed 0), on
 the flat ground, in a scene of ``snakewarp.scene.SCENES`` (``--scene``), or in ``clutter``: 40
-random boxes right around the start, drawn from each set's seed (``clutter``). Prints per set whether every output is finite, the fastest sphere (m/s), the
+random boxes right around the start, drawn from each set's seed (``Scene.clutter``). Prints per set whether every output is finite, the fastest sphere (m/s), the
 largest energy (J), the deepest overlap (mm), the largest joint excess (mrad) and the largest
 share of servo-substeps over their torque limit, beside the tests' bounds
 (``snakewarp.physics.tolerances``: 10 m/s, 100 J, 5 mm, 100 mrad). Speed, overlap and excess
@@ -34,25 +34,6 @@ from snakewarp.scene import SCENES, Scene  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
 
 
-def clutter(snake: SnakeConfig, seed: int, n: int = 40) -> Scene:
-    """n boxes 0.5-2 D wide and 0.2-1.5 D high within 0.4 m of the snake's starting pose and
-    clear of it, a third of them stacked on an earlier one (overhangs, edges, corners and gaps
-    narrower than a sphere), drawn from ``seed``: obstacles the snake meets from the first step,
-    which the built-in scenes keep 0.6 L away."""
-    rng = np.random.default_rng(seed)
-    d, half = 2 * snake.radius_m, 0.5 * snake.body_length_m
-    boxes: list[np.ndarray] = []
-    while len(boxes) < n:
-        size = np.append(rng.uniform(0.5 * d, 2.0 * d, 2), rng.uniform(0.2 * d, 1.5 * d))
-        centre = np.array([rng.uniform(-half - 0.4, half + 0.4), rng.uniform(-0.4, 0.4)])
-        lo = np.append(centre - size[:2] / 2, 0.0)
-        if boxes and rng.random() < 1 / 3:
-            lo[2] = boxes[rng.integers(len(boxes))][1, 2]
-        box = np.stack([lo, lo + size])
-        if Scene("clutter", box[None]).start_overlap(snake) is None:
-            boxes.append(box)
-    return Scene("clutter", np.array(boxes, np.float32))
-
 
 def main(argv=None) -> int:
     from test_physics import _extreme_tables
@@ -69,7 +50,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     def scene(snake: SnakeConfig, seed: int) -> Scene:
-        return clutter(snake, seed) if args.scene == "clutter" else Scene.by_name(
+        return Scene.clutter(snake, seed) if args.scene == "clutter" else Scene.by_name(
             args.scene, snake, seed)
 
     short = SnakeConfig(n_steps=args.steps, fast_math=not args.precise)

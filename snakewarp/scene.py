@@ -172,6 +172,27 @@ class Scene:
         return cls("pen", np.stack(_square_ring(0.7 * length, 0.7 * length + d, 0.0, d)))
 
     @classmethod
+    def clutter(cls, snake: SnakeConfig, seed: int = 0, n: int = 40) -> Scene:
+        """A test scene, not one of the paper's: n boxes 0.5-2 D wide and 0.2-1.5 D high within
+        0.4 m of the snake's starting pose and clear of it, a third of them stacked on an
+        earlier one (overhangs, edges, corners and gaps narrower than a sphere), drawn from
+        ``seed``: obstacles the snake meets from the first step, which the paper's scenes keep
+        0.6 L away (``bench/robustness.py --scene clutter``, ``bench/adversary.py``)."""
+        rng = np.random.default_rng(seed)
+        d, half = 2 * snake.radius_m, 0.5 * snake.body_length_m
+        boxes: list[np.ndarray] = []
+        while len(boxes) < n:
+            size = np.append(rng.uniform(0.5 * d, 2.0 * d, 2), rng.uniform(0.2 * d, 1.5 * d))
+            centre = np.array([rng.uniform(-half - 0.4, half + 0.4), rng.uniform(-0.4, 0.4)])
+            lo = np.append(centre - size[:2] / 2, 0.0)
+            if boxes and rng.random() < 1 / 3:
+                lo[2] = boxes[rng.integers(len(boxes))][1, 2]
+            box = np.stack([lo, lo + size])
+            if cls("clutter", box[None]).start_overlap(snake) is None:
+                boxes.append(box)
+        return cls("clutter", np.array(boxes, np.float32))
+
+    @classmethod
     def by_name(cls, name: str, snake: SnakeConfig | None = None, seed: int = 0) -> Scene:
         """The scene called ``name`` (one of SCENES) for ``snake``; ``seed`` places random boxes."""
         snake = SnakeConfig() if snake is None else snake

@@ -44,3 +44,20 @@ def test_adversary_bench_runs_and_refuses_a_trial_beyond_a_bound(capsys, tmp_pat
     finally:
         adv.BOUNDS.update(bounds)
     assert "2 run(s) beyond them" in capsys.readouterr().out
+
+
+def test_adversary_in_clutter_keeps_the_boxes_in_its_runs(capsys, tmp_path):
+    """--scene clutter: every run's config carries Scene.clutter's boxes of the seed, so that
+    its run directories replay without this bench."""
+    import json
+
+    from snakewarp.scene import Scene
+
+    assert adv.main([*ARGS, "--harm", "overlap", "--scene", "clutter", "--seed", "3",
+                     "--out", str(tmp_path)]) == 0
+    assert "scene clutter" in capsys.readouterr().out
+    cfg = json.loads((tmp_path / "run-1" / "config.json").read_text())
+    boxes = Scene.clutter(SnakeConfig(), 3).boxes
+    assert cfg["scene"] == "custom" and len(cfg["scene_boxes"]) == len(boxes)
+    np.testing.assert_allclose(np.array([[b["min"], b["max"]] for b in cfg["scene_boxes"]]),
+                               boxes, rtol=1e-6)

@@ -28,18 +28,19 @@ def test_clutter_surrounds_the_start_without_touching_it_and_the_bounds_hold_the
     """The clutter scene: boxes the snake meets from the first step (within 0.4 m of its
     starting pose), none overlapping that pose, some stacked; extreme tables there keep the
     bounds (64 scenes x 57 full trials did in the sixteenth session: 85.8 mrad at most)."""
+    from snakewarp.scene import Scene
     from snakewarp.snake import SnakeConfig
 
     snake = SnakeConfig()
-    scene = rb.clutter(snake, seed=5)
+    scene = Scene.clutter(snake, seed=5)
     b = scene.boxes
     assert b.shape == (40, 2, 3) and scene.start_overlap(snake) is None
     start = snake.start_centres_m()
     gap = np.linalg.norm(start[:, None] - np.clip(start[:, None], b[None, :, 0], b[None, :, 1]),
                          axis=-1).min(axis=0) - snake.radius_m  # each box's clearance, m
     assert gap.min() > 0 and np.median(gap) < 0.4 and (b[:, 0, 2] > 0).any()  # some stacked
-    assert np.array_equal(b, rb.clutter(snake, seed=5).boxes)
-    assert not np.array_equal(b, rb.clutter(snake, seed=6).boxes)
+    assert np.array_equal(b, Scene.clutter(snake, seed=5).boxes)
+    assert not np.array_equal(b, Scene.clutter(snake, seed=6).boxes)
     assert rb.main(["--scene", "clutter", "--seeds", "3", "4", "--tables", "8", "--steps", "30",
                     "--full", "0"]) == 0
     out = capsys.readouterr().out
