@@ -34,7 +34,6 @@ from snakewarp.scene import SCENES, Scene  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
 
 
-
 def main(argv=None) -> int:
     from test_physics import _extreme_tables
 
