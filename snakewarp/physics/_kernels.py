@@ -24,8 +24,9 @@ simulation with extended position based dynamics", with the joint projection don
    check that lets contacts go leaves the servo rows for the next one; a check clamps only the
    servos at least halfway from their limit to the worst one). Where that Newton step leaves
    a joint more than ``RESOLVE_EXCESS`` past its limit, a second one solves the hard rows alone
-   (attachment, twist, limits) from where the first ended, as a correction of positions that
-   moves the previous positions too (no velocity);
+   (attachment, twist, limits) from where the first ended, its held contacts free to slide (a
+   hard limit outranks friction), as a correction of positions that moves the previous
+   positions too (no velocity);
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
    joint limits) are pushed apart, equal and opposite, and recorded; then a sphere that ends
    up deeper than ``CATCH_DEPTH`` radii in the ground or a box (driven there within the
@@ -1177,10 +1178,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         j_kind[s, j] = kind
                     # J W J^T; a body held by a contact cannot move along its normal, and while the
                     # contact sticks its contact point cannot slide (released below when static
-                    # friction cannot supply the tangential reaction)
+                    # friction cannot supply the tangential reaction). In the second step every
+                    # held contact may slide: a hard limit outranks friction, and a chain held
+                    # sticking over a box's edge could not be brought back within its limits
+                    # (joint 10 left 121 mrad past, swinging back and forth until it flung the
+                    # tail at 13 m/s; Scene.clutter, physics README, "Evidence")
                     for i in range(lane, n_seg, wp.static(lanes)):
                         if mu_s > 0.0:
-                            b_f[s, 2 * i + 1] = b_f[s, 2 * i]
+                            b_f[s, 2 * i + 1] = b_f[s, 2 * i] * float(1 - newton)
                         held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i,
                                           w_tan)
                         b_rel[s, i] = 1  # every joint's blocks are new

@@ -712,6 +712,29 @@ def test_a_ramp_into_the_limits_in_the_tunnel_keeps_its_joint_limits():
     assert r.max_joint_excess_rad[0] < JOINT_EXCESS_RAD, r.max_joint_excess_rad
 
 
+#: the energy adversary's worst genotype in ``Scene.clutter`` of seed 0 (sixteenth session,
+#: ``bench/adversary.py --harm energy --scene clutter``, run 2)
+EDGE_ADVERSARY = (
+    "(sin (- (sin 1.3) (- (+ time time) (sin (- (sin (sin 3.1416)) (- (+ time time) "
+    "(cos segment_id))))))) ; (+ (* (cos (+ time segment_id)) (+ (* 1.5708 0.8) (+ 3.1416 "
+    "1.5708))) (* (* (nop 3.1416) time) (sin (- (sin 1.3) (- (+ time time) (cos segment_id))))))"
+)
+
+
+def test_a_chain_held_over_a_box_edge_keeps_its_limits_and_its_speed():
+    """Segment 9 resting on a box, segment 10 against its side, both sticking: the second
+    Newton step could not bring joint 10 back within its limit (44, 92, 121 mrad past at every
+    other substep, pulled back between), and the swing flung the tail up at 13.2 m/s. The
+    second step now lets the held contacts slide (physics README, "Evidence", clutter)."""
+    from snakewarp.controller import angle_table
+
+    snake = SnakeConfig()
+    r = simulate(angle_table([EDGE_ADVERSARY], snake), snake, scene=Scene.clutter(snake, 0),
+                 audit=True)
+    assert r.max_joint_excess_rad[0] < 0.05, r.max_joint_excess_rad
+    assert r.max_speed_m_s[0] < 5.0, r.max_speed_m_s
+
+
 def test_rolling_resistance_brings_the_rolling_arc_to_rest():
     """Constant limit poses with every vertical axis at -limit stand as an upright arc. With
     freely rolling spheres a few of them roll on like a wheel over the flat floor; which ones
