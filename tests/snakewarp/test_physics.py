@@ -653,7 +653,8 @@ def test_a_tail_wedged_across_the_tunnel_keeps_its_joint_limits():
     limit to first order, left it 115 mrad past (a printing build: step 2, substep 12). A second
     Newton step of the hard rows where the first leaves a joint past ``RESOLVE_EXCESS`` brought
     it to 33 mrad (40 substeps: 3.1), and 6.4 since that step moves the bodies' previous
-    positions too (its correction leaves no spin to carry the joint on)."""
+    positions too (its correction leaves no spin to carry the joint on); 16.5 since it lets the
+    held contacts slide (sixteenth session), under the 20 mrad that calls it."""
     r = _audited_in_the_tunnel(WEDGE_ADVERSARY)
     assert r.max_joint_excess_rad[0] < JOINT_EXCESS_RAD, r.max_joint_excess_rad
 
