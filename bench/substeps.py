@@ -66,10 +66,12 @@ def main() -> None:
     else:
         names = [n for n in REFERENCE_GAITS if n != "zero"]
         if args.gaits is not None:
-            unknown = sorted(set(args.gaits.split(",")) - set(names))
+            asked = args.gaits.split(",")
+            unknown = sorted(set(asked) - set(names))
             if unknown:
-                ap.error(f"--gaits: unknown gait(s) {', '.join(unknown)}; known: {', '.join(names)}")
-            names = args.gaits.split(",")
+                ap.error(f"--gaits: unknown gait(s) {', '.join(unknown)}; "
+                         f"known: {', '.join(names)}")
+            names = asked
         base = SnakeConfig(n_steps=args.steps)
         tables = np.stack([REFERENCE_GAITS[n](base) for n in names])
     tables = perturbed_copies(tables, args.replicas)
@@ -104,7 +106,7 @@ def main() -> None:
             mj_stats.append((ts, m, e))
         for (ta, ma, ea), (tb, mb, eb) in itertools.pairwise(mj_stats):
             mj_cells[f"MuJoCo {ta * 1e3:g}->{tb * 1e3:g} ms"] = (
-                [change((ma[g], ea[g]), (mb[g], eb[g]))[0] for g in range(len(names))], 0.0)
+                [change((ma[g], ea[g]), (mb[g], eb[g]))[0] for g in range(len(names))], None)
     subs = args.substeps
     print(
         "| gait | "
@@ -127,7 +129,7 @@ def main() -> None:
               + "".join(f" | {c[g]}" for c, _ in mj_cells.values()) + " |")
     print(
         "| wall s | " + " | ".join(f"{secs[n]:.1f}" for n in subs) + " |" + " |" * (len(subs) - 1)
-        + "".join(f" {s:.1f} |" if s else " |" for _, s in mj_cells.values())
+        + "".join(" |" if s is None else f" {s:.1f} |" for _, s in mj_cells.values())
     )
     if args.runs is not None:
         print("\nmedian fitness over the gaits: " + ", ".join(

@@ -155,7 +155,7 @@ def build_mjcf(
     kp = snake.servo_gain_per_s * kv
     timeconst = max(options.contact_timeconst_s, 2.0 * timestep)
     limit_timeconst = max(options.limit_timeconst_s, 2.0 * timestep)
-    x_head = (n - 1) * r  # centres at x_i = (n - 1 - 2 i) r, mean zero
+    head = snake.start_centres_m()[0]  # the physics' starting pose; the others nest at -2r
 
     lines = [
         '<mujoco model="snakebot">',
@@ -186,7 +186,7 @@ def build_mjcf(
         )
     indent = "    "
     for i in range(n):
-        pos = f"{_f(x_head)} 0 {_f(r)}" if i == 0 else f"{_f(-2.0 * r)} 0 0"
+        pos = " ".join(map(_f, head)) if i == 0 else f"{_f(-2.0 * r)} 0 0"
         lines.append(f'{indent}<body name="seg{i}" pos="{pos}">')
         indent += "  "
         if i == 0:

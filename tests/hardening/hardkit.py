@@ -91,7 +91,7 @@ def _mutate_tree(xml: str, draw) -> str:
         elems = list(root.iter())
         e = elems[draw(st.integers(0, len(elems) - 1))]
         op = draw(st.sampled_from(["drop", "rename", "alt", "nt", "attr", "text", "tail",
-                                        "swap", "duplicate", "wrap", "strip-attrs"]))
+                                   "swap", "duplicate", "wrap", "strip-attrs"]))
         parent = e.getparent()
         if op == "drop" and parent is not None:
             if draw(st.booleans()) and e.tail:
@@ -130,8 +130,7 @@ def _mutate_tree(xml: str, draw) -> str:
         elif op == "duplicate" and parent is not None:
             parent.insert(parent.index(e), lpcsg.clone(e))
         elif op == "wrap" and parent is not None:
-            w = etree.Element(draw(st.sampled_from(NAME_VALUES[:9])),
-                              nt="STM", alt="0")
+            w = etree.Element(draw(st.sampled_from(NAME_VALUES[:9])), nt="STM", alt="0")
             i = parent.index(e)
             w.tail, e.tail = e.tail, None
             parent.remove(e)
