@@ -22,11 +22,12 @@ simulation with extended position based dynamics", with the joint projection don
    whose tangential reaction leaves the static cone are handled by a small active-set loop
    (motor saturation warm-started from the last substep of the same control step; a first
    check that lets contacts go leaves the servo rows for the next one; a check clamps only the
-   servos at least halfway from their limit to the worst one). Where that Newton step leaves
-   a joint more than ``RESOLVE_EXCESS`` past its limit, a second one solves the hard rows alone
-   (attachment, twist, limits) from where the first ended, its held contacts free to slide (a
-   hard limit outranks friction), as a correction of positions that moves the previous
-   positions too (no velocity);
+   servos at least halfway from their limit to the worst one). A step that would turn a sphere
+   more than ``STEP_TURN_MAX`` is scaled back to it (a damped Newton step). Where that Newton
+   step is cut short or leaves a joint more than ``RESOLVE_EXCESS`` past its limit, a second
+   one solves the hard rows alone (attachment, twist, limits) from where the first ended, its
+   held contacts free to slide (a hard limit outranks friction), as a correction of positions
+   that moves the previous positions too (no velocity);
 4. self contacts: non-adjacent segments (|i - k| >= 3; |i - k| = 2 cannot touch within the
    joint limits) are pushed apart, equal and opposite, and recorded; then a sphere that ends
    up deeper than ``CATCH_DEPTH`` radii in the ground or a box (driven there within the
@@ -88,6 +89,12 @@ CATCH_DEPTH = wp.constant(0.05)
 #: reference gaits' tolerance (a wedge in the tunnel reached 115 mrad with one step, 33 with two,
 #: 6.4 since the second moves the previous positions too)
 RESOLVE_EXCESS = wp.constant(0.02)
+#: the most a Newton step of the joint solve may turn a sphere (rad): a longer step is cut back
+#: to it, and the second step completes the hard rows as a correction. The step is exact only to
+#: first order; in a wedge (a link jammed across the tunnel, both spheres held sticking) the
+#: first step rolled two spheres 0.5 rad along the walls and whipped one to 10.1 m/s. The
+#: reference gaits turn a sphere at most 0.12 rad in a step, flat extreme tables 0.124.
+STEP_TURN_MAX = wp.constant(0.2)
 #: how often the catch and the self contacts' push take turns at most in a substep
 CATCH_ROUNDS = wp.constant(2)
 COMPLIANCE = wp.constant(1.0e-3)
@@ -1006,8 +1013,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         c_pen: wp.array2d(dtype=float),
         lane_stat: wp.array2d(dtype=wp.vec3),  # [pop, lanes] servo statistics of each lane
         # [pop, lanes] each lane's part of a sweep, combined after a barrier: the largest
-        # tracking-servo impulse of the joints it solved, and the first and last joint its
-        # checks changed
+        # tracking-servo impulse of the joints it solved (then the largest turn of its spheres
+        # in the step), and the first and last joint its checks changed
         lane_peak: wp.array2d(dtype=float),
         lane_span: wp.array2d(dtype=wp.vec3i),
         # outputs
@@ -1118,7 +1125,9 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 # a joint more than RESOLVE_EXCESS past its limit (its linearisation was off: a
                 # large swing, a wedge), a second step solves the hard rows alone (attachment,
                 # twist and the limits, the servos as if dead, so that no servo exceeds its
-                # torque) from the state the first reached.
+                # torque) from the state the first reached; so does a first step cut short to
+                # STEP_TURN_MAX.
+                cut = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                 for newton in range(2):
                     # ---- joints: attachment, twist, motors and limits of the whole chain, solved
                     # directly
@@ -1445,8 +1454,29 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         t_hi = span[1]
                         top = wp.min(t_lo, mid)
                         bot = wp.max(t_hi, mid)
+                    # the step is trusted as far as its linearisation: where it would turn a
+                    # sphere more than STEP_TURN_MAX, the whole step is scaled back (a damped
+                    # Newton step: held normals and sticking contact points still do not move)
+                    turn = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
                     for i in range(lane, n_seg, wp.static(lanes)):
                         imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                        dtheta = (wp.transpose(b_la[s, i]) @ wp.vec3(imp[0], imp[1], imp[2])
+                                  + b_aa[s, i] @ wp.vec3(imp[3], imp[4], imp[5]))
+                        turn = wp.max(turn, wp.length(dtheta))
+                    if wp.static(coop):
+                        snake_sync(wp.static(lanes))  # every lane has read the sweep's peaks
+                        lane_peak[s, lane] = turn
+                        snake_sync(wp.static(lanes))
+                        for k in range(wp.static(lanes)):
+                            turn = wp.max(turn, lane_peak[s, k])
+                    damp = float(1.0)  # noqa: UP018 (a typed, mutable Warp local)
+                    if turn > STEP_TURN_MAX:
+                        damp = STEP_TURN_MAX / turn
+                        cut = 1
+                    for i in range(lane, n_seg, wp.static(lanes)):
+                        imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                        if damp < 1.0:
+                            imp = imp * damp
                         lin = wp.vec3(imp[0], imp[1], imp[2])
                         ang_i = wp.vec3(imp[3], imp[4], imp[5])
                         # a held contact takes the normal push of the joints: it adds to its normal
@@ -1489,7 +1519,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         past = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                         for j in range(n_joints):  # every lane, after the barrier: the same
                             past = past + past_limit(qs[s, j], qs[s, j + 1], tan_resolve)
-                        if past == 0:
+                        if past == 0 and cut == 0:
                             break
 
                 # ---- self contacts (|i - k| >= 3), after the joints: pushed apart, equal and
