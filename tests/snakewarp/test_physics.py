@@ -698,6 +698,16 @@ JAM_ADVERSARY = (
     "(/ (* (/ 1.5708 1.6) (sqrt segment_id)) (cos (sqr (+ (cos 1.5708) (* 1.5708 time))))))")
 
 
+def test_a_coil_jammed_between_the_walls_gains_no_more_than_finer_substeps_give():
+    """The jam's first 40 steps reached 23.5 J on 4587693 and 25.4 J on 2d07975, where 40 and
+    80 substeps give 16.5 and 15.4 J: the first Newton step closed the jammed links by rolling
+    spheres along the walls. Since a step is cut back where it would turn a sphere more than
+    ``STEP_TURN_MAX``: 15.6 J, 5.7 m/s."""
+    r = _audited_in_the_tunnel(JAM_ADVERSARY, steps=40)
+    assert r.energy_j.max() < 18.0, r.energy_j.max()
+    assert r.max_speed_m_s[0] < 7.0, r.max_speed_m_s
+
+
 #: evolved by ``bench/adversary.py --harm excess --scene tunnel --generations 20`` against
 #: a0b124e (run 0), a kernel not kept: a vertical ramp into the limits under a constant
 #: horizontal bend
