@@ -2,12 +2,14 @@
 
     python bench/robustness.py [--device cuda:0] [--precise] [--seeds 10 11 12 13 14 15 16 17]
                                [--tables 1024] [--steps 30] [--full 1024] [--scene clutter]
+                               [--damage 8]
 
 The tests' extreme tables (``_extreme_tables`` of tests/snakewarp/test_physics.py: random,
 bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of ``--steps``
 control steps, ``--tables`` of them per seed, then ``--full`` of them as whole trials (seed 0), on
 the flat ground, in a scene of ``snakewarp.scene.SCENES`` (``--scene``), or in ``clutter``: 40
-random boxes right around the start, drawn from each set's seed (``Scene.clutter``). Prints per
+random boxes right around the start, drawn from each set's seed (``Scene.clutter``), with
+``--damage`` joints dead (limp, only their limits act; evenly spread, the paper's choice). Prints per
 set whether every output is finite, the fastest sphere (m/s), the largest energy (J), the deepest
 overlap (mm), the largest joint excess (mrad) and the largest share of servo-substeps over their
 torque limit, beside the tests' bounds (``snakewarp.physics.tolerances``: 10 m/s, 100 J, 5 mm,
@@ -29,6 +31,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "snakewarp")]
 
 from bench.adversary import BOUNDS, bounds_text, harms  # noqa: E402
 from bench.throughput import add_precise_option  # noqa: E402
+from snakewarp.damage import evenly_spread  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
 from snakewarp.scene import SCENES, Scene  # noqa: E402
 from snakewarp.snake import SnakeConfig  # noqa: E402
@@ -46,18 +49,24 @@ def main(argv=None) -> int:
     ap.add_argument("--full", type=int, default=1024, help="whole-trial tables (0: none)")
     ap.add_argument("--scene", default="flat", choices=[*SCENES, "clutter"],
                     help="where (clutter: random boxes around the start, one scene per seed)")
+    ap.add_argument("--damage", type=int, default=0, help="dead joints, evenly spread")
     args = ap.parse_args(argv)
+    short = SnakeConfig(n_steps=args.steps, fast_math=not args.precise)
+    try:
+        dead = evenly_spread(args.damage, short.n_joints)
+    except ValueError as e:
+        ap.error(str(e))
 
     def scene(snake: SnakeConfig, seed: int) -> Scene:
         return Scene.clutter(snake, seed) if args.scene == "clutter" else Scene.by_name(
             args.scene, snake, seed)
 
-    short = SnakeConfig(n_steps=args.steps, fast_math=not args.precise)
     sets = [(f"seed {seed}, {args.steps} steps", short, seed, args.tables) for seed in args.seeds]
     if args.full:
         sets.append(("seed 0, full trials", SnakeConfig(fast_math=not args.precise), 0, args.full))
     print(f"# {args.device}{', precise GPU build' if args.precise else ''}: extreme tables, "
-          f"scene {args.scene} (bounds {bounds_text()})")
+          f"scene {args.scene}{f', dead joints {list(dead)}' if dead else ''} "
+          f"(bounds {bounds_text()})")
     print("| set | tables | finite | fastest m/s | most J | deepest overlap mm "
           "| joint excess mrad | servo-substeps over the limit, worst snake | beyond | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -65,7 +74,8 @@ def main(argv=None) -> int:
     for name, snake, seed, n in sets:
         tables = _extreme_tables(snake, np.random.default_rng(seed), n)
         t0 = time.perf_counter()
-        r = simulate(tables, snake, scene=scene(snake, seed), device=args.device, audit=True)
+        r = simulate(tables, snake, scene=scene(snake, seed), device=args.device,
+                     dead_joints=dead, audit=True)
         secs = time.perf_counter() - t0
         finite = all(np.isfinite(np.asarray(v)).all() for v in (
             r.com, r.energy_j, r.max_speed_m_s, r.max_penetration_m, r.max_joint_excess_rad,

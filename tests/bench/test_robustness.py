@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository root, for bench/
 
@@ -45,3 +46,15 @@ def test_clutter_surrounds_the_start_without_touching_it_and_the_bounds_hold_the
                     "--full", "0"]) == 0
     out = capsys.readouterr().out
     assert "scene clutter" in out and "all within the bounds" in out
+
+
+def test_damaged_snakes_run_limp_and_a_bad_damage_count_is_refused(capsys):
+    """``--damage N``: the same tables with N joints dead, evenly spread (named in the header);
+    a count the snake cannot have exits with the error that names it."""
+    assert rb.main(["--damage", "8", "--seeds", "10", "--tables", "8", "--steps", "5",
+                    "--full", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "dead joints [0, 2, 4, 6, 7, 9, 11, 13]" in out and "all within the bounds" in out
+    with pytest.raises(SystemExit) as e:
+        rb.main(["--damage", "15", "--seeds", "10", "--tables", "8", "--full", "0"])
+    assert e.value.code == 2 and "n_dead must be in 0..14, got 15" in capsys.readouterr().err
