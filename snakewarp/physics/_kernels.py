@@ -225,6 +225,13 @@ def body_push(
 
 
 @wp.func
+def held_turn(la: wp.mat33, aa: wp.mat33, imp: wp.spatial_vector) -> wp.vec3:
+    """The rotation (rad, world frame) that a (linear, angular) position-level impulse gives a
+    body of inverse mass [[ll, la], [la^T, aa]] (``held_inverse_mass``)."""
+    return wp.transpose(la) @ wp.vec3(imp[0], imp[1], imp[2]) + aa @ wp.vec3(imp[3], imp[4], imp[5])
+
+
+@wp.func
 def chain_gram(
     j_ra: wp.array2d(dtype=wp.vec3),
     j_rb: wp.array2d(dtype=wp.vec3),
@@ -1460,9 +1467,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     turn = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
                     for i in range(lane, n_seg, wp.static(lanes)):
                         imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                        dtheta = (wp.transpose(b_la[s, i]) @ wp.vec3(imp[0], imp[1], imp[2])
-                                  + b_aa[s, i] @ wp.vec3(imp[3], imp[4], imp[5]))
-                        turn = wp.max(turn, wp.length(dtheta))
+                        turn = wp.max(turn, wp.length(held_turn(b_la[s, i], b_aa[s, i], imp)))
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))  # every lane has read the sweep's peaks
                         lane_peak[s, lane] = turn
@@ -1487,7 +1492,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         la = b_la[s, i]
                         dx_lin = b_ll[s, i] @ lin
                         dx_ang = la @ ang_i
-                        dtheta = wp.transpose(la) @ lin + b_aa[s, i] @ ang_i
+                        dtheta = held_turn(la, b_aa[s, i], imp)
                         xs[s, i] = xs[s, i] + dx_lin + dx_ang
                         qs[s, i] = rotate_by(qs[s, i], dtheta)
                         if newton == 1:  # a correction of the first step, not motion: the
