@@ -9,12 +9,13 @@ bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of 
 control steps, ``--tables`` of them per seed, then ``--full`` of them as whole trials (seed 0), on
 the flat ground, in a scene of ``snakewarp.scene.SCENES`` (``--scene``), or in ``clutter``: 40
 random boxes right around the start, drawn from each set's seed (``Scene.clutter``), with
-``--damage`` joints dead (limp, only their limits act; evenly spread, the paper's choice). Prints per
-set whether every output is finite, the fastest sphere (m/s), the largest energy (J), the deepest
-overlap (mm), the largest joint excess (mrad) and the largest share of servo-substeps over their
-torque limit, beside the tests' bounds (``snakewarp.physics.tolerances``: 10 m/s, 100 J, 5 mm,
-100 mrad). Speed, overlap and excess are the worst at the end of any substep (``simulate(...,
-audit=True)``), the energy at the control-step samples. Exits 1 if a set breaks a bound, and names the bound.
+``--damage`` joints dead (limp, only their limits act; evenly spread, the paper's choice).
+Prints per set whether every output is finite, the fastest sphere (m/s), the largest energy
+(J), the deepest overlap (mm), the largest joint excess (mrad) and the largest share of
+servo-substeps over their torque limit, beside the tests' bounds
+(``snakewarp.physics.tolerances``: 10 m/s, 100 J, 5 mm, 100 mrad). Speed, overlap and excess
+are the worst at the end of any substep (``simulate(..., audit=True)``), the energy at the
+control-step samples. Exits 1 if a set breaks a bound, and names the bound.
 """
 
 from __future__ import annotations

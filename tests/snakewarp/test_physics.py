@@ -751,9 +751,9 @@ def test_a_link_jammed_across_the_tunnel_does_not_whip_its_tail():
     tunnel``): at step 10, substep 10, the last link swings into both walls at once, spheres 13
     and 14 are pushed out of opposite walls and held sticking, and the joint solve could close
     the link only by rolling both along the walls: its one linearised step turned them 0.5 rad
-    and whipped sphere 13 to 10.1 m/s (bound 10; 2.9 at 40 substeps). A Newton step that would
-    turn a sphere more than ``STEP_TURN_MAX`` is now cut back to it, and the second step
-    completes the hard rows as a correction: 4.3 m/s."""
+    and whipped sphere 13 to 10.1 m/s (bound 10; 2.0 at 40 substeps over these 11 steps). A
+    Newton step that would turn a sphere more than ``STEP_TURN_MAX`` is now cut back to it, and
+    the second step completes the hard rows as a correction: 4.3 m/s."""
     snake = SnakeConfig(n_steps=11)
     tab = _extreme_tables(SnakeConfig(n_steps=30), np.random.default_rng(17), 1024)[409:410, :12]
     r = simulate(tab, snake, scene=Scene.tunnel(snake), audit=True)
