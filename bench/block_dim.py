@@ -39,19 +39,23 @@ def candidates(pop: int, sm_count: int) -> list[int]:
 
 
 def precompile(shapes: list[tuple[int, int]], device: str, profile: bool = False,
-               fast_math: bool = FAST_MATH) -> None:
+               fast_math: bool = FAST_MATH, build: dict | None = None,
+               wait: bool = True) -> list[subprocess.Popen]:
     """Build every (lanes, block size) variant of the physics kernel (its profiling variant with
-    ``profile``, its ``fast_math`` build with ``fast_math``) at once, one process each."""
+    ``profile``, its ``fast_math`` build with ``fast_math``, ``simulate_kernel``'s CUDA build
+    options ``build``) at once, one process each; the processes (finished, unless ``wait`` is
+    false)."""
     code = (
         "import sys, warp as wp; wp.config.quiet = True; "
         "from snakewarp.physics._kernels import simulate_kernel; "
-        f"wp.load_module(simulate_kernel(int(sys.argv[1]), {profile}, {fast_math}).module, "
-        f"device='{device}', block_dim=int(sys.argv[2]))"
+        f"wp.load_module(simulate_kernel(int(sys.argv[1]), {profile}, {fast_math}, "
+        f"**{build or {}!r}).module, device='{device}', block_dim=int(sys.argv[2]))"
     )
     procs = [subprocess.Popen([sys.executable, "-c", code, str(lanes), str(b)])
              for lanes, b in shapes]
-    for p in procs:
+    for p in procs if wait else ():
         p.wait()
+    return procs
 
 
 def warm_up(device: str, max_pop: int, fast_math: bool = FAST_MATH) -> float:

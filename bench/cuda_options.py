@@ -1,67 +1,140 @@
-"""CUDA compile options of the physics: seconds per trial against the precise build.
+"""CUDA builds of the physics: seconds per trial against the default build, same results or not.
 
-    python bench/cuda_options.py [--device cuda:0] [--pops 200 4000] [--steps 30]
+    python bench/cuda_options.py [--device cuda:0] [--pops 200 2000 20000] [--steps 30]
+                                 [--variants precise shared ...]
 
 ``SnakeConfig.fast_math`` compiles the kernel (every launch shape) with Warp's ``fast_math``:
 NVRTC's approximate reciprocals, square roots and transcendentals, denormals flushed (CPU builds
-stay precise); it is the default since the ninth session. For each variant the table times one
-trial per population (the launch shape ``simulate`` picks) and prints the ratio against the
-precise build measured in the same run,
-and how far the centres of mass end from its (rounding differs, so chaotic gaits part).
+stay precise); it is the default since the ninth session. The other variants keep its arithmetic
+and change only how ptxas places it (``simulate_kernel``'s ``max_registers`` and
+``shared_spills``), so they must end bit-identical to it; some also force the threads per snake
+(``lanes``), to use the warps that fewer registers let an SM hold. For each variant and
+population the table times one trial at the launch shape ``simulate`` picks (or the variant's
+lanes), with the ratio against the default build measured in the same run, and how far the
+centres of mass end from the default's (0 where the variant is the same arithmetic). Every
+variant's kernels are compiled first, in parallel processes.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import warp as wp  # noqa: E402
+import warp as wp
 
-from bench.throughput import gait_tables  # noqa: E402
-from snakewarp.physics import simulate  # noqa: E402
-from snakewarp.snake import SnakeConfig  # noqa: E402
+from bench.block_dim import precompile
+from bench.throughput import gait_tables
+from snakewarp.physics import _simulate as sim
+from snakewarp.physics import simulate
+from snakewarp.snake import SnakeConfig
 
-VARIANTS = {"precise": {"fast_math": False}, "fast_math (default)": {"fast_math": True}}
+
+class Variant(NamedTuple):
+    """A build: ``fast_math``, at most ``max_registers`` a thread (0: ptxas's choice, 255 here),
+    spills in shared memory, and the threads per snake (None: ``cuda_launch``'s)."""
+
+    fast_math: bool = True
+    max_registers: int = 0
+    shared_spills: bool = False
+    lanes: int | None = None
+
+    def build(self, block: int) -> dict:
+        """``simulate_kernel``'s build options for blocks of ``block`` threads."""
+        return {"max_registers": self.max_registers,
+                "shared_spills": block if self.shared_spills else 0}
 
 
-def run_variant(snake: SnakeConfig, tables: dict[int, np.ndarray],
-                device: str) -> dict[int, tuple[float, np.ndarray]]:
-    """{pop: (wall seconds of one trial, final centres of mass [pop, 3])} for ``snake``."""
+VARIANTS = {
+    "default": Variant(),
+    "precise": Variant(fast_math=False),
+    "shared": Variant(shared_spills=True),
+    "reg168": Variant(max_registers=168),
+    "reg128": Variant(max_registers=128),
+    "lanes2": Variant(lanes=2),
+    "lanes2_reg200": Variant(max_registers=200, lanes=2),
+}
+DESCRIBE = {
+    "default": "fast_math (the default build)",
+    "precise": "precise (`--set snake.fast_math=false`)",
+    "shared": "spills in shared memory",
+    "reg168": "at most 168 registers (12 warps an SM)",
+    "reg128": "at most 128 registers (16 warps an SM)",
+    "lanes2": "2 lanes a snake",
+    "lanes2_reg200": "2 lanes a snake, at most 200 registers (10 warps an SM)",
+}
+
+
+def shape(variant: Variant, pop: int, sm_count: int) -> tuple[int, int]:
+    """(lanes, threads per block) of the variant's launch of ``pop`` snakes."""
+    return sim.cuda_launch(pop, sm_count, variant.lanes)
+
+
+def run_variant(variant: Variant, snake: SnakeConfig, tables: dict[int, np.ndarray],
+                device: str, sm_count: int) -> dict[int, tuple[float, np.ndarray]]:
+    """{pop: (wall seconds of one trial, final centres of mass [pop, 3])}."""
+    snake = snake.model_copy(update={"fast_math": variant.fast_math})
     out = {}
-    for pop, tab in tables.items():
-        simulate(tab[:, :1], snake, device=device)  # compile / load this launch shape
-        t0 = time.perf_counter()
-        com = simulate(tab, snake, device=device).com[:, -1]
-        out[pop] = (time.perf_counter() - t0, com)
+    plain = sim.simulate_kernel
+    try:
+        for pop, tab in tables.items():
+            sim.simulate_kernel = functools.partial(
+                plain, **variant.build(shape(variant, pop, sm_count)[1]))
+            simulate(tab[:, :1], snake, device=device, lanes=variant.lanes)  # load the shape
+            t0 = time.perf_counter()
+            com = simulate(tab, snake, device=device, lanes=variant.lanes).com[:, -1]
+            out[pop] = (time.perf_counter() - t0, com)
+    finally:
+        sim.simulate_kernel = plain
     return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cuda:0")
-    ap.add_argument("--pops", nargs="+", type=int, default=[200, 4000])
+    ap.add_argument("--pops", nargs="+", type=int, default=[200, 2000, 20000])
     ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS),
+                    help="builds to time beside the default")
     args = ap.parse_args()
+    dev = wp.get_device(args.device)
+    if dev.is_cpu:
+        sys.exit("bench/cuda_options.py: needs a CUDA device (CPU builds ignore these options)")
     snake = SnakeConfig(n_steps=args.steps)
     rng = np.random.default_rng(0)
     tables = {p: gait_tables(snake, p, rng) for p in args.pops}
-    dev = wp.get_device(args.device)
-    print(f"# {dev.name} ({args.device}), {args.steps} control steps, warp {wp.__version__}")
-    results = {name: run_variant(snake.model_copy(update=opts), tables, args.device)
-               for name, opts in VARIANTS.items()}
-    base = results["precise"]
-    print("| variant | pop | s / trial | vs precise | median end-point distance to precise (m) |")
-    print("|---|---|---|---|---|")
-    for name, res in results.items():
+    names = ["default"] + [n for n in args.variants if n != "default"]
+    t0 = time.perf_counter()
+    procs = []
+    for name in names:
+        v = VARIANTS[name]
+        for lanes, block in sorted({shape(v, p, dev.sm_count) for p in args.pops}):
+            procs += precompile([(lanes, block)], args.device, fast_math=v.fast_math,
+                                build=v.build(block), wait=False)
+    for p in procs:
+        p.wait()
+    print(f"# {dev.name} ({args.device}), {args.steps} control steps, warp {wp.__version__}; "
+          f"{len(procs)} kernels compiled in {time.perf_counter() - t0:.0f} s")
+    print("| build | pop | lanes x block | s / trial | vs default | median end-point distance "
+          "to the default's (m) |")
+    print("|---|---|---|---|---|---|", flush=True)
+    base = None
+    for name in names:
+        v = VARIANTS[name]
+        res = run_variant(v, snake, tables, args.device, dev.sm_count)
+        base = base or res
         for pop, (sec, com) in res.items():
             dist = np.median(np.linalg.norm(com[:, :2] - base[pop][1][:, :2], axis=1))
-            print(f"| {name} | {pop} | {sec:.3f} | {base[pop][0] / sec:.2f}x | {dist:.4f} |")
+            lanes, block = shape(v, pop, dev.sm_count)
+            print(f"| {DESCRIBE[name]} | {pop} | {lanes} x {block} | {sec:.3f} | "
+                  f"{base[pop][0] / sec:.2f}x | {dist:.4f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -919,7 +919,8 @@ def tick(prof: wp.array2d(dtype=wp.int64), s: int, lane: int, phase: int, since:
 
 @functools.cache
 def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
-                    audit: bool = False) -> wp.Kernel:
+                    audit: bool = False, max_registers: int = 0,
+                    shared_spills: int = 0) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -943,14 +944,25 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     ``audit``: a variant that raises ``max_pen``, ``max_excess`` and ``max_speed`` to the state
     at the end of every substep, not only at the control-step samples (``simulate(...,
     audit=True)``; lane 0 alone, after the velocity pass's barrier).
+    ``max_registers``, ``shared_spills`` (CUDA builds only; the arithmetic and so the results
+    are the same, bench/cuda_options.py times them): at most that many registers a thread
+    (``__maxnreg__``: more warps fit an SM, more spills); spills to shared memory instead of
+    local memory, sized for blocks of at most ``shared_spills`` threads (``__launch_bounds__``:
+    launch it with no more).
     """
     coop = lanes > 1
     suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "") + (
-        "_audit" if audit else "")
+        "_audit" if audit else "") + (f"_reg{max_registers}" if max_registers else "") + (
+        f"_smem{shared_spills}" if shared_spills else "")
+    build = {}
+    if max_registers:
+        build["cuda_max_registers"] = max_registers
+    if shared_spills:
+        build.update(enable_cuda_smem_spilling=True, launch_bounds=shared_spills)
 
     @wp.kernel(name=f"simulate_snakes_{lanes}{suffix}",
-               module="unique" if coop or profile or fast_math or audit else None,
-               enable_backward=False)
+               module="unique" if coop or profile or fast_math or audit or build else None,
+               enable_backward=False, **build)
     def simulate_snakes(
         angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
         dead: wp.array(dtype=int),  # [joints] 1 = actuators dead (limp)

@@ -37,3 +37,23 @@ def test_fast_math_reaches_the_gpu_build_only(tmp_path):
     precise, fast = SnakeConfig(n_steps=5), SnakeConfig(n_steps=5, fast_math=True)
     tab = np.stack([sidewinding(precise)[:5]] * 2)
     assert np.array_equal(simulate(tab, precise).com, simulate(tab, fast).com)
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
+@pytest.mark.parametrize(("build", "directive"), [
+    ({"max_registers": 128}, ".maxnreg 128"),
+    ({"shared_spills": 32}, '.pragma "enable_smem_spilling"'),
+])
+def test_cuda_build_options_reach_the_ptx(tmp_path, build, directive):
+    """``simulate_kernel``'s register cap and shared-memory spills (bench/cuda_options.py) are
+    in the PTX that ptxas places: a cap ptxas must keep to, spills it may put in shared memory
+    for blocks of at most that many threads."""
+    from snakewarp.physics._kernels import simulate_kernel
+
+    kernel = simulate_kernel(1, **build)
+    assert kernel is not simulate_kernel(1)
+    wp.compile_aot_module(kernel.module, arch=90, module_dir=tmp_path, use_ptx=True)
+    ptx = "".join(p.read_text() for p in tmp_path.rglob("*.ptx"))
+    assert directive in ptx
+    if "shared_spills" in build:
+        assert ".maxntid 32, 1, 1" in ptx and ".maxnreg" not in ptx
