@@ -29,21 +29,24 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 #: lanes and build ("f" fast_math, "p" precise): the GPU's default build at the launch shapes it
-#: uses (``cuda_launch``: 1 lane per snake for large populations, 4-16 for small), and precise
+#: uses (``cuda_launch``: 1 lane per snake for large populations, 4-16 for small), and precise;
+#: a suffix "/regN" caps the registers at N, "/smemN" spills to shared memory for blocks of N
+#: (``simulate_kernel``'s build options, bench/cuda_options.py), e.g. "1f/reg168"
 VARIANTS = "1f,4f,8f,16f,1p"
+BUILDS = {"reg": "max_registers", "smem": "shared_spills"}
 
 #: run in the tree under test (its ``snakewarp`` first on sys.path): each variant's PTX path
 _COMPILE = """
 import inspect, json, sys, warp as wp
 from snakewarp.physics import _kernels as k
 out = {}
-for lanes, fast in json.loads(sys.argv[2]):
+for name, lanes, fast, build in json.loads(sys.argv[2]):
     opts = {"fast_math": fast} if "fast_math" in inspect.signature(k.simulate_kernel).parameters \\
         else {}
-    kernel = k.simulate_kernel(lanes, **opts)
+    kernel = k.simulate_kernel(lanes, **opts, **build)
     paths = wp.compile_aot_module(kernel.module, arch=int(sys.argv[3]), module_dir=sys.argv[1],
                                   use_ptx=True)
-    out[f"{lanes},{int(fast)}"] = [str(p) for p in paths]
+    out[name] = [str(p) for p in paths]
 print("PTX=" + json.dumps(out))
 """
 
@@ -91,7 +94,17 @@ def ptxas_counts(ptxas: str, ptx: Path, arch: int) -> dict[str, int]:
             "stack": num(r"(\d+) bytes stack frame")}
 
 
-def tree_counts(tree: Path, ptxas: str, arch: int, variants: list[tuple[int, bool]]
+def parse_variant(text: str) -> tuple[str, int, bool, dict[str, int]]:
+    """"1f/reg168" -> (the text, lanes, fast_math, ``simulate_kernel``'s build options)."""
+    head, *opts = text.split("/")
+    build = {}
+    for o in opts:
+        key = o.rstrip("0123456789")
+        build[BUILDS[key]] = int(o[len(key):])
+    return text, int(head[:-1]), {"f": True, "p": False}[head[-1]], build
+
+
+def tree_counts(tree: Path, ptxas: str, arch: int, variants: list[tuple]
                 ) -> dict[str, dict[str, int]]:
     """Each variant's counts for the tree at ``tree`` (compiled in a process of its own)."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -112,11 +125,11 @@ def main() -> None:
     ap.add_argument("--ptxas", default=None)
     ap.add_argument("--arch", type=int, default=90, help="SM version (90: H100, H200)")
     ap.add_argument("--variants", default=VARIANTS,
-                    help=f"lanes and build, f fast_math or p precise (default {VARIANTS})")
+                    help=f"lanes and build, f fast_math or p precise, then /regN or /smemN "
+                    f"(default {VARIANTS})")
     args = ap.parse_args()
     try:
-        variants = [(int(v[:-1]), {"f": True, "p": False}[v[-1]])
-                    for v in args.variants.split(",")]
+        variants = [parse_variant(v) for v in args.variants.split(",")]
     except (KeyError, ValueError, IndexError):
         ap.error(f"--variants: {args.variants!r} is not like {VARIANTS}")
     ptxas = find_ptxas(args.ptxas)
@@ -134,7 +147,7 @@ def main() -> None:
                                            for c in cols) + " |")
     print("|---|---|" + "---|" * len(cols))
     for v, c in head.items():
-        lanes, fast = v.split(",")
+        _, lanes, fast, build = parse_variant(v)
         cells = []
         for k in cols:
             cell = str(c[k])
@@ -142,8 +155,9 @@ def main() -> None:
                 b = base[v][k]
                 cell += f" ({b}, {c[k] / b:.2f}x)" if b else f" ({b})"
             cells.append(cell)
-        print(f"| {lanes} | {'fast_math' if fast == '1' else 'precise'} | "
-              + " | ".join(cells) + " |")
+        name = " ".join(["fast_math" if fast else "precise"]
+                        + [f"{k}={n}" for k, n in build.items()])
+        print(f"| {lanes} | {name} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
