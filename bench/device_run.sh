@@ -22,6 +22,7 @@
 #   bash bench/device_run.sh ab+check  # both, most important first (~7 min)
 #   bash bench/device_run.sh quick     # ab+check without MuJoCo Warp (no .wpdev/4 to carry)
 #   bash bench/device_run.sh brief     # check, then one round of ab at 200 and 2,000 (~4 min)
+#   bash bench/device_run.sh verify    # check alone (the audited tables, agreement, lanes)
 #   bash bench/device_run.sh options   # CUDA builds (register caps, spills in shared memory, 2
 #                                      # lanes) at 200, 2,000, 20,000 snakes: time, same results
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
@@ -144,6 +145,7 @@ case "${1:-all}" in
   ab+check) compile_all; ab; check; ab_largest; beside_mujoco_warp ;;
   quick) compile_all; ab; check; ab_largest ;;
   brief) compile_all; check; ROUNDS=1 ab ;;
+  verify) compile_all; check ;;
   options) step cuda_options python3 bench/cuda_options.py --pops 200 2000 20000 --steps 30 \
     --variants shared reg168 lanes2 lanes2_reg200 ;;
 esac
