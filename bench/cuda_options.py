@@ -38,9 +38,11 @@ from snakewarp.snake import SnakeConfig
 
 
 class Variant(NamedTuple):
-    """A build: ``fast_math``, at most ``max_registers`` a thread (0: ptxas's choice, 255 here),
-    spills in shared memory, and the threads per snake (None: ``cuda_launch``'s)."""
+    """A build, as the table names it: ``fast_math``, at most ``max_registers`` a thread (0:
+    ptxas's choice, 255 here), spills in shared memory, and the threads per snake (None:
+    ``cuda_launch``'s)."""
 
+    label: str
     fast_math: bool = True
     max_registers: int = 0
     shared_spills: bool = False
@@ -53,22 +55,14 @@ class Variant(NamedTuple):
 
 
 VARIANTS = {
-    "default": Variant(),
-    "precise": Variant(fast_math=False),
-    "shared": Variant(shared_spills=True),
-    "reg168": Variant(max_registers=168),
-    "reg128": Variant(max_registers=128),
-    "lanes2": Variant(lanes=2),
-    "lanes2_reg200": Variant(max_registers=200, lanes=2),
-}
-DESCRIBE = {
-    "default": "fast_math (the default build)",
-    "precise": "precise (`--set snake.fast_math=false`)",
-    "shared": "spills in shared memory",
-    "reg168": "at most 168 registers (12 warps an SM)",
-    "reg128": "at most 128 registers (16 warps an SM)",
-    "lanes2": "2 lanes a snake",
-    "lanes2_reg200": "2 lanes a snake, at most 200 registers (10 warps an SM)",
+    "default": Variant("fast_math (the default build)"),
+    "precise": Variant("precise (`--set snake.fast_math=false`)", fast_math=False),
+    "shared": Variant("spills in shared memory", shared_spills=True),
+    "reg168": Variant("at most 168 registers (12 warps an SM)", max_registers=168),
+    "reg128": Variant("at most 128 registers (16 warps an SM)", max_registers=128),
+    "lanes2": Variant("2 lanes a snake", lanes=2),
+    "lanes2_reg200": Variant("2 lanes a snake, at most 200 registers (10 warps an SM)",
+                             max_registers=200, lanes=2),
 }
 
 
@@ -133,7 +127,7 @@ def main() -> None:
         for pop, (sec, com) in res.items():
             dist = np.median(np.linalg.norm(com[:, :2] - base[pop][1][:, :2], axis=1))
             lanes, block = shape(v, pop, dev.sm_count)
-            print(f"| {DESCRIBE[name]} | {pop} | {lanes} x {block} | {sec:.3f} | "
+            print(f"| {v.label} | {pop} | {lanes} x {block} | {sec:.3f} | "
                   f"{base[pop][0] / sec:.2f}x | {dist:.4f} |", flush=True)
 
 
