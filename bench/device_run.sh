@@ -66,7 +66,7 @@ import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0
   step throughput_hybrid python3 bench/throughput.py --devices cuda:0+cpu cuda:0 --pops 200 20000
   step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
-  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30
+  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30 --variants precise
 }
 lanes() {  # threads per snake, then what the default launch gives for a generation and Fig. 5
   step lanes python3 bench/lanes.py --pops 200 528 1056 4000 --lanes 1 8 16 32
