@@ -1,11 +1,15 @@
 """CPU and CUDA give statistically the same fitness (floating-point order differs, so single
 chaotic gaits may not match bit for bit).
 
-    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0] [--fast-math]
+    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0] [--fast-math] [--steps N]
 
 Evaluates the same random genotypes of the snake grammar (ramped half-and-half, as an initial
 population) and the reference gaits on both devices and prints mean, median, rank correlation
-and the share of genotypes whose fitness agrees within 5 % (or 1 fitness point).
+and the share of tables whose fitness agrees within 5 % (or 1 fitness point).
+Each distinct angle table counts once: many random genotypes clamp to the same table (of
+cpu_vs_cuda's 2,000, 290 to every angle at +limit), and counted per genotype that one chaotic
+trajectory moved the median and 15 % of the agreement at once (physics README, "The fast_math
+build and the joint stops").
 The GPU runs its default precise build, or the approximate one (``SnakeConfig.fast_math``) with
 ``--fast-math``; the CPU is precise either way.
 """
@@ -38,20 +42,35 @@ def _ranks(x: np.ndarray) -> np.ndarray:
     return r
 
 
+def distinct_tables(tables: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(indices of the first of each distinct table in ``tables`` [n, steps, joints, 2], in
+    order; how many of the n share each)."""
+    _, first, counts = np.unique(tables.reshape(len(tables), -1), axis=0, return_index=True,
+                                 return_counts=True)
+    order = np.argsort(first)
+    return first[order], counts[order]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--population", type=int, default=200)
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--steps", type=int, default=None, help="control steps (default: 180)")
     add_precise_option(ap)
     args = ap.parse_args(argv)
-    snake = SnakeConfig(fast_math=not args.precise)
+    snake = SnakeConfig(fast_math=not args.precise,
+                        **({} if args.steps is None else {"n_steps": args.steps}))
     grammar = lpcsg.Grammar.from_file(ROOT / "grammars" / "snake.bnf")
     rng = np.random.default_rng(args.seed)
     trees = lpcsg.ramped_half_and_half(grammar, rng, args.population, 6, 12)
-    evolved = angle_table([lpcsg.phenotype(t) for t in trees], snake)
-    reference = np.stack([g(snake) for g in REFERENCE_GAITS.values()])
     phenotypes = [lpcsg.phenotype(t) for t in trees]
+    evolved = angle_table(phenotypes, snake)
+    keep, shared = distinct_tables(evolved)
+    print(f"{len(trees)} random genotypes, {len(keep)} distinct angle tables (the largest group of "
+          f"genotypes with one table: {shared.max()}); each table counts once")
+    evolved, phenotypes = evolved[keep], [phenotypes[i] for i in keep]
+    reference = np.stack([g(snake) for g in REFERENCE_GAITS.values()])
     print(f"{'set':10s} {'n':>4s} {'mean cpu':>9s} {'mean gpu':>9s} {'med cpu':>8s} "
           f"{'med gpu':>8s} {'rank corr':>9s} {'agree 5%':>9s} {'implaus.':>9s} {'cpu s':>6s} "
           f"{'gpu s':>6s}")

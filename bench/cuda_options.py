@@ -5,9 +5,9 @@
 
 ``SnakeConfig.fast_math`` compiles the kernel (every launch shape) with Warp's ``fast_math``:
 NVRTC's approximate reciprocals, square roots and transcendentals, denormals flushed (CPU builds
-stay precise); it was the default from the ninth session to the twentieth, which found it
-missing the joint stops' effect (``SnakeConfig.fast_math``). The default build is the precise
-one; the variants but ``fast`` keep its arithmetic
+stay precise); it was the default from the ninth session to the twentieth (see
+``SnakeConfig.fast_math`` for why not now). The default build is the precise one; the variants
+but ``fast`` keep its arithmetic
 and change only how ptxas places it (``simulate_kernel``'s ``max_registers`` and
 ``shared_spills``), so they must end bit-identical to it; some also force the threads per snake
 (``lanes``), to use the warps that fewer registers let an SM hold. For each variant and

@@ -100,12 +100,12 @@ class SnakeConfig(BaseModel):
         False,
         description="on a GPU, compile the physics with approximate division, square root and "
         "transcendentals (Warp's fast_math): 1.2-1.3x faster on an H100 at 200-2,000 snakes. Not "
-        "the default since the twentieth session: since the joint stops (5439e5d) this build "
-        "misses their effect on gaits that drive joints into their limits (2,000 random "
-        "genotypes: median fitness 9.53 against 7.57 on the CPU and 7.73 in the precise GPU "
-        "build; rank correlation with the CPU 0.77, 0.85 before the joint stops; "
-        "bench/cpu_vs_cuda.py --fast-math, physics README, \"The fast_math build and the joint "
-        "stops\"). False: the precise build, as close to the CPU as float order allows. The "
+        "the default since the twentieth session, which read its median fitness of 2,000 random "
+        "genotypes (9.53 against 7.57 on the CPU) as missing the joint stops' effect; the "
+        "twenty-first found that median to be one chaotic table shared by 290 of them (physics "
+        "README, \"The fast_math build and the joint stops\"), and this build's agreement per "
+        "distinct table (bench/cpu_vs_cuda.py --fast-math) is not measured yet. False: the "
+        "precise build, as close to the CPU as float order allows. The "
         "CPU always computes precisely",
     )
 

@@ -5,7 +5,8 @@
     python docs/results/held-2026-12-23/hold_diagnostics.py /tmp/fm \
         docs/results/self-static-friction-2026-12-23/runs_evolved_held
 
-The patch (against snakewarp/physics/_kernels.py of 9a671da) reads SNAKEWARP_FM; its bit 256 prints a line per self contact within reach of the hold ("HOLD halvings-used
+The patch (against snakewarp/physics/_kernels.py of 9a671da) reads SNAKEWARP_FM; its bit 256
+prints a line per self contact within reach of the hold ("HOLD halvings-used
 joints-past-before joints-at-limit slip_m", halvings 4 = dropped) and per contact beyond the
 static cone ("SLIDE slip_m cone_m"). This runs each gait's best.xml in a process of its own with
 that bit set and sums the lines.
