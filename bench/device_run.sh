@@ -23,6 +23,9 @@
 #   bash bench/device_run.sh quick     # ab+check without MuJoCo Warp (no .wpdev/4 to carry)
 #   bash bench/device_run.sh brief     # check, then one round of ab at 200 and 2,000 (~4 min)
 #   bash bench/device_run.sh verify    # check alone (the audited tables, agreement, lanes)
+#   bash bench/device_run.sh agreement # CPU/CUDA agreement per distinct table, the precise build
+#                                      # and the fast_math one (~2 min; whether fast_math can be
+#                                      # the default again: SnakeConfig.fast_math)
 #   bash bench/device_run.sh options   # CUDA builds (register caps, spills in shared memory, 2
 #                                      # lanes) at 200, 2,000, 20,000 snakes: time, same results
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
@@ -146,6 +149,9 @@ case "${1:-all}" in
   quick) compile_all; ab; check; ab_largest ;;
   brief) compile_all; check; ROUNDS=1 ab ;;
   verify) compile_all; check ;;
+  agreement) step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+    step cpu_vs_cuda_fast python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000 \
+      --fast-math ;;
   options) step cuda_options python3 bench/cuda_options.py --pops 200 2000 20000 --steps 30 \
     --variants fast reg168 lanes2 lanes2_reg200 ;;  # "shared" fails on an H100 (error 700)
 esac
