@@ -1,7 +1,7 @@
 """CPU and CUDA give statistically the same fitness (floating-point order differs, so single
 chaotic gaits may not match bit for bit).
 
-    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0] [--fast-math] [--steps N]
+    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0] [--fast-math | --precise] [--steps N]
 
 Evaluates the same random genotypes of the snake grammar (ramped half-and-half, as an initial
 population) and the reference gaits on both devices and prints mean, median, rank correlation
@@ -10,8 +10,8 @@ Each distinct angle table counts once: many random genotypes clamp to the same t
 cpu_vs_cuda's 2,000, 290 to every angle at +limit), and counted per genotype that one chaotic
 trajectory moved the median and 15 % of the agreement at once (physics README, "The fast_math
 build and the joint stops").
-The GPU runs its default precise build, or the approximate one (``SnakeConfig.fast_math``) with
-``--fast-math``; the CPU is precise either way.
+The GPU runs its default build (``SnakeConfig.fast_math``: the approximate one), or the other
+with ``--precise`` / ``--fast-math``; the CPU is precise either way.
 """
 
 from __future__ import annotations

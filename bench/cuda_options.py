@@ -1,13 +1,12 @@
 """CUDA builds of the physics: seconds per trial against the default build, same results or not.
 
     python bench/cuda_options.py [--device cuda:0] [--pops 200 2000 20000] [--steps 30]
-                                 [--variants fast shared ...]
+                                 [--variants precise shared ...]
 
 ``SnakeConfig.fast_math`` compiles the kernel (every launch shape) with Warp's ``fast_math``:
 NVRTC's approximate reciprocals, square roots and transcendentals, denormals flushed (CPU builds
-stay precise); it was the default from the ninth session to the twentieth (see
-``SnakeConfig.fast_math`` for why not now). The default build is the precise one; the variants
-but ``fast`` keep its arithmetic
+stay precise); it is the default (it was not in the twentieth and twenty-first sessions: see
+``SnakeConfig.fast_math``). The variants but ``precise`` keep the default build's arithmetic
 and change only how ptxas places it (``simulate_kernel``'s ``max_registers`` and
 ``shared_spills``), so they must end bit-identical to it; some also force the threads per snake
 (``lanes``), to use the warps that fewer registers let an SM hold. For each variant and
@@ -33,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import warp as wp
 
 from bench.block_dim import precompile
-from bench.throughput import gait_tables
+from bench.throughput import FAST_MATH, gait_tables
 from snakewarp.physics import _simulate as sim
 from snakewarp.physics import simulate
 from snakewarp.snake import SnakeConfig
@@ -45,7 +44,7 @@ class Variant(NamedTuple):
     ``cuda_launch``'s)."""
 
     label: str
-    fast_math: bool = False
+    fast_math: bool = FAST_MATH
     max_registers: int = 0
     shared_spills: bool = False
     lanes: int | None = None
@@ -57,10 +56,9 @@ class Variant(NamedTuple):
 
 
 VARIANTS = {
-    "default": Variant("precise (the default build)"),
+    "default": Variant(f"{'fast_math' if FAST_MATH else 'precise'} (the default build)"),
+    "precise": Variant("precise (`--set snake.fast_math=false`)", fast_math=False),
     "fast": Variant("fast_math (`--set snake.fast_math=true`)", fast_math=True),
-    # on an H100 with Warp 1.20.1 its first launch fails with CUDA error 700 (an illegal
-    # address), which ends the process's context (docs/results/h100-2026-12-23)
     "shared": Variant("spills in shared memory", shared_spills=True),
     "reg168": Variant("at most 168 registers (12 warps an SM)", max_registers=168),
     "reg128": Variant("at most 128 registers (16 warps an SM)", max_registers=128),

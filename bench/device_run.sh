@@ -9,8 +9,8 @@
 #   bash bench/device_run.sh scale   # the largest population, CPU/CUDA agreement, evolution
 #                                    # and Fig. 5 on the GPU alone, compile options
 #   bash bench/device_run.sh lanes   # threads per snake: speed and bit-identity (race check)
-#   bash bench/device_run.sh fig5    # Fig. 5 on the default (precise) build, then the fast_math
-#                                    # one (issue #5's open target; ~3 min)
+#   bash bench/device_run.sh fig5    # Fig. 5 on the fast_math build (the default), then the
+#                                    # precise one (issue #5's open target; ~4 min)
 #   bash bench/device_run.sh targets # throughput precise and fast_math (beside the tree in
 #                                    # _baseline/, if there is one), phases and the warps'
 #                                    # waiting, robustness and CPU agreement, lanes of both
@@ -24,8 +24,7 @@
 #   bash bench/device_run.sh brief     # check, then one round of ab at 200 and 2,000 (~4 min)
 #   bash bench/device_run.sh verify    # check alone (the audited tables, agreement, lanes)
 #   bash bench/device_run.sh agreement # CPU/CUDA agreement per distinct table, the precise build
-#                                      # and the fast_math one (~2 min; whether fast_math can be
-#                                      # the default again: SnakeConfig.fast_math)
+#                                      # and the fast_math one (~3 min; SnakeConfig.fast_math)
 #   bash bench/device_run.sh options   # CUDA builds (register caps, spills in shared memory, 2
 #                                      # lanes) at 200, 2,000, 20,000 snakes: time, same results
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
@@ -69,7 +68,7 @@ import hardkit; [print(r, flush=True) for r in hardkit.population_search('cuda:0
   step throughput_hybrid python3 bench/throughput.py --devices cuda:0+cpu cuda:0 --pops 200 20000
   step evolve_gpu python3 bench/evolve.py --device cuda:0 --baseline-trials 0 --out /tmp/ev_gpu
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
-  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30 --variants fast
+  step cuda_options python3 bench/cuda_options.py --pops 200 4000 --steps 30 --variants precise
 }
 lanes() {  # threads per snake, then what the default launch gives for a generation and Fig. 5
   step lanes python3 bench/lanes.py --pops 200 528 1056 4000 --lanes 1 8 16 32
@@ -77,16 +76,17 @@ lanes() {  # threads per snake, then what the default launch gives for a generat
     --mujoco-max-pop 200
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10
 }
-fig5() {  # Fig. 5 on the default (precise) build, then on the fast_math one
-  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --out /tmp/f5-precise
+fig5() {  # Fig. 5 on the fast_math build (the default), then on the precise one
   step experiment_gpu_fast python3 bench/experiment.py --device cuda:0 --runs 10 --fast-math \
-    --no-baseline --out /tmp/f5-fast-math
+    --out /tmp/f5-fast-math
+  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --precise \
+    --no-baseline --out /tmp/f5-precise
 }
-targets() {  # the open speed targets, the default (precise) build then the fast_math one
-  step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
-    --mujoco-max-pop 0
+targets() {  # the open speed targets, the fast_math build (the default) then the precise one
   step throughput_fast python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
     --mujoco-max-pop 0 --fast-math
+  step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+    --mujoco-max-pop 0 --precise
   if [ -d _baseline ]; then  # a tree of the same era: it takes the same flags
     (cd _baseline && export PYTHONPATH=/tmp/site:$PWD:$OLDPWD && step throughput_baseline \
       python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 --mujoco-max-pop 0)
@@ -95,7 +95,7 @@ targets() {  # the open speed targets, the default (precise) build then the fast
   step robustness python3 bench/robustness.py --device cuda:0
   step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
   step lanes python3 bench/lanes.py --pops 200 1056 4000 --lanes 1 4 8 16
-  step lanes_fast python3 bench/lanes.py --pops 200 1056 --lanes 1 8 16 --fast-math
+  step lanes_precise python3 bench/lanes.py --pops 200 1056 --lanes 1 8 16 --precise
 }
 compile_all() {  # the kernels ab and check load, each in a process of its own, all at once
   local load="import sys, numpy as np; from snakewarp.physics import simulate; \
@@ -149,10 +149,11 @@ case "${1:-all}" in
   quick) compile_all; ab; check; ab_largest ;;
   brief) compile_all; check; ROUNDS=1 ab ;;
   verify) compile_all; check ;;
-  agreement) step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
+  agreement) step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000 \
+      --precise
     step cpu_vs_cuda_fast python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000 \
       --fast-math ;;
   options) step cuda_options python3 bench/cuda_options.py --pops 200 2000 20000 --steps 30 \
-    --variants fast reg168 lanes2 lanes2_reg200 ;;  # "shared" fails on an H100 (error 700)
+    --variants precise shared reg168 lanes2 lanes2_reg200 ;;
 esac
 cat "$OUT/log.txt"

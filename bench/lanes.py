@@ -1,7 +1,7 @@
 """Threads per snake on a GPU: seconds per trial against one thread per snake, same results.
 
     python bench/lanes.py [--device cuda:0] [--pops 200 1000 4000] [--lanes 1 2 4 8 16]
-                          [--steps 180] [--fast-math]
+                          [--steps 180] [--fast-math | --precise]
 
 With one thread per snake, a small population leaves most of the GPU idle and a launch takes
 as long as one thread needs for one snake. ``simulate(..., lanes=k)`` lets ``k`` neighbouring
@@ -13,7 +13,7 @@ measured in the same run, and checks that the centres of mass, energies and serv
 are bit-identical to ``lanes=1``: on a GPU, where the lanes really run at once, a missing
 barrier shows up there. ``auto`` marks what ``simulate`` picks by default (``cuda_launch``).
 Every variant is a compile of its own; they are built in parallel processes first. The GPU's
-default precise build, or the approximate one (``SnakeConfig.fast_math``) with ``--fast-math``.
+default build (``SnakeConfig.fast_math``: the approximate one), or the other with ``--precise``.
 """
 
 from __future__ import annotations

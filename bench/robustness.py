@@ -1,6 +1,6 @@
 """No NaN or runaway beyond the tests: many more extreme angle tables, on any device and build.
 
-    python bench/robustness.py [--device cuda:0] [--fast-math] [--seeds 10 11 12 13 14 15 16 17]
+    python bench/robustness.py [--device cuda:0] [--fast-math | --precise] [--seeds 10 11 12 13 14 15 16 17]
                                [--tables 1024] [--steps 30] [--full 1024] [--scene clutter]
                                [--damage 8]
 

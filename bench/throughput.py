@@ -68,19 +68,22 @@ def mujoco_columns(snake: SnakeConfig, tables: np.ndarray, device: str) -> str:
     return f"MuJoCo Warp {sec:.2f} s/trial"
 
 
-#: the GPU build benches compile and time unless told ``--fast-math``: SnakeConfig's default
+#: the GPU build benches compile and time unless told ``--precise`` or ``--fast-math``:
+#: SnakeConfig's default
 FAST_MATH = SnakeConfig().fast_math
 
 
 def add_precise_option(ap: argparse.ArgumentParser) -> None:
-    """``--fast-math``: the GPU's approximate build (``SnakeConfig.fast_math=True``) instead of
-    the default precise one; ``--precise`` (the default) names the latter. Read it back as
-    ``not args.precise``."""
+    """``--fast-math`` and ``--precise``: the GPU's approximate build
+    (``SnakeConfig.fast_math=True``) or its precise one, SnakeConfig's default when neither is
+    given. Read it back as ``not args.precise``."""
+    default = " (the default)"
     ap.add_argument("--fast-math", dest="precise", action="store_false", default=not FAST_MATH,
                     help="the approximate GPU build (SnakeConfig.fast_math=True; the CPU is "
-                    "precise either way)")
+                    f"precise either way){default if FAST_MATH else ''}")
     ap.add_argument("--precise", dest="precise", action="store_true", default=not FAST_MATH,
-                    help="the precise GPU build, the default (SnakeConfig.fast_math=False)")
+                    help="the precise GPU build (SnakeConfig.fast_math=False)"
+                    f"{'' if FAST_MATH else default}")
 
 
 def main() -> None:

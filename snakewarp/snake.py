@@ -97,15 +97,14 @@ class SnakeConfig(BaseModel):
         "physics tests' 64 extreme tables ran away (bench/servo_torque.py)",
     )
     fast_math: bool = Field(
-        False,
+        True,
         description="on a GPU, compile the physics with approximate division, square root and "
-        "transcendentals (Warp's fast_math): 1.2-1.3x faster on an H100 at 200-2,000 snakes. Not "
-        "the default since the twentieth session, which read its median fitness of 2,000 random "
-        "genotypes (9.53 against 7.57 on the CPU) as missing the joint stops' effect; the "
-        "twenty-first found that median to be one chaotic table shared by 290 of them (physics "
-        "README, \"The fast_math build and the joint stops\"), and this build's agreement per "
-        "distinct table (bench/cpu_vs_cuda.py --fast-math) is not measured yet. False: the "
-        "precise build, as close to the CPU as float order allows. The "
+        "transcendentals (Warp's fast_math): on an H200 (twenty-second session) 1.17x faster "
+        "at 200 snakes, 1.34x at 2,000, 1.06x at 20,000, Fig. 5 in 68.7 s against 81.0 s. Its "
+        "agreement with the CPU, each distinct table of 2,000 random genotypes counted once "
+        "(bench/cpu_vs_cuda.py): rank correlation 0.850 and 68.3 % within 5 %, the precise "
+        "build's 0.843 and 69.8 % (physics README, \"The fast_math build and the joint "
+        "stops\"). False: the precise build, as close to the CPU as float order allows. The "
         "CPU always computes precisely",
     )
 

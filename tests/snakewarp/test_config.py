@@ -165,17 +165,17 @@ def test_set_options_become_validated_overrides():
 def test_a_run_config_from_before_fast_math_keeps_the_precise_gpu_build(tmp_path):
     """A run's stored config.json is read as that run ran: one written before
     SnakeConfig.fast_math existed resumes with the precise GPU build, one that ran the
-    approximate build (the default from the ninth session to the twentieth) keeps it, and one
+    precise build (the default in the twentieth and twenty-first sessions) keeps it, and one
     from before self_static_friction resumes with creeping self contacts, as it ran."""
     from snakewarp.config import run_config
     from snakewarp.rundir import write_json
 
     stored = EvolveConfig().model_dump(mode="json")
-    assert stored["snake"]["fast_math"] is False  # today's defaults
+    assert stored["snake"]["fast_math"] is True  # today's defaults
     assert stored["snake"]["self_static_friction"] is True
-    stored["snake"]["fast_math"] = True
+    stored["snake"]["fast_math"] = False
     write_json(tmp_path / "new.json", stored)
-    assert run_config(tmp_path / "new.json").snake.fast_math is True
+    assert run_config(tmp_path / "new.json").snake.fast_math is False
     del stored["snake"]["fast_math"]
     del stored["snake"]["self_static_friction"]
     write_json(tmp_path / "old.json", stored)
