@@ -1005,8 +1005,12 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     ``max_registers``, ``shared_spills`` (CUDA builds only; the arithmetic and so the results
     are the same, bench/cuda_options.py times them): at most that many registers a thread
     (``__maxnreg__``: more warps fit an SM, more spills); spills to shared memory instead of
-    local memory, sized for blocks of at most ``shared_spills`` threads (``__launch_bounds__``:
-    launch it with no more).
+    local memory, sized for blocks of at most ``shared_spills`` threads rounded up to a whole
+    warp (``__launch_bounds__``: launch it with no more). The rounding is needed: under a bound
+    of 8 or 16 threads ptxas (NVRTC 13, as Warp 1.20.1 bundles it) sizes the spill area for
+    that many threads but lays its slots out a warp wide (128 bytes a slot), so spills run past
+    the block's shared memory: CUDA error 700 on an H100 and an H200, compute-sanitizer's
+    "Invalid __shared__ write" at the first spill (physics README, "Spills in shared memory").
     """
     coop = lanes > 1
     suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "") + (
@@ -1016,7 +1020,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     if max_registers:
         build["cuda_max_registers"] = max_registers
     if shared_spills:
-        build.update(enable_cuda_smem_spilling=True, launch_bounds=shared_spills)
+        build.update(enable_cuda_smem_spilling=True, launch_bounds=-(-shared_spills // 32) * 32)
 
     @wp.kernel(name=f"simulate_snakes_{lanes}{suffix}",
                module="unique" if coop or profile or fast_math or audit or build else None,

@@ -43,11 +43,13 @@ def test_fast_math_reaches_the_gpu_build_only(tmp_path):
 @pytest.mark.parametrize(("build", "directive"), [
     ({"max_registers": 128}, ".maxnreg 128"),
     ({"shared_spills": 32}, '.pragma "enable_smem_spilling"'),
+    ({"shared_spills": 16}, '.pragma "enable_smem_spilling"'),
 ])
 def test_cuda_build_options_reach_the_ptx(tmp_path, build, directive):
     """``simulate_kernel``'s register cap and shared-memory spills (bench/cuda_options.py) are
     in the PTX that ptxas places: a cap ptxas must keep to, spills it may put in shared memory
-    for blocks of at most that many threads."""
+    for blocks of at most that many threads, a whole warp at least (under a bound of 16 ptxas
+    addresses its spill slots a warp wide past the shared memory it sizes)."""
     from snakewarp.physics._kernels import simulate_kernel
 
     kernel = simulate_kernel(1, **build)
