@@ -1,7 +1,8 @@
 """CPU and CUDA give statistically the same fitness (floating-point order differs, so single
 chaotic gaits may not match bit for bit).
 
-    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0] [--fast-math | --precise] [--steps N]
+    python bench/cpu_vs_cuda.py [--population 200] [--device cuda:0] [--fast-math | --precise]
+                                [--steps N]
 
 Evaluates the same random genotypes of the snake grammar (ramped half-and-half, as an initial
 population) and the reference gaits on both devices and prints mean, median, rank correlation
@@ -26,10 +27,8 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-import lpcsg  # noqa: E402
-from bench.throughput import add_precise_option  # noqa: E402
-from snakewarp.controller import angle_table  # noqa: E402
-from snakewarp.evaluate import plausible  # noqa: E402
+from bench.throughput import add_precise_option, genotype_tables  # noqa: E402
+from snakewarp.evaluate import distinct_trials, plausible  # noqa: E402
 from snakewarp.fitness import fitness  # noqa: E402
 from snakewarp.gaits import REFERENCE_GAITS  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
@@ -42,15 +41,6 @@ def _ranks(x: np.ndarray) -> np.ndarray:
     return r
 
 
-def distinct_tables(tables: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(indices of the first of each distinct table in ``tables`` [n, steps, joints, 2], in
-    order; how many of the n share each)."""
-    _, first, counts = np.unique(tables.reshape(len(tables), -1), axis=0, return_index=True,
-                                 return_counts=True)
-    order = np.argsort(first)
-    return first[order], counts[order]
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--population", type=int, default=200)
@@ -61,14 +51,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     snake = SnakeConfig(fast_math=not args.precise,
                         **({} if args.steps is None else {"n_steps": args.steps}))
-    grammar = lpcsg.Grammar.from_file(ROOT / "grammars" / "snake.bnf")
-    rng = np.random.default_rng(args.seed)
-    trees = lpcsg.ramped_half_and_half(grammar, rng, args.population, 6, 12)
-    phenotypes = [lpcsg.phenotype(t) for t in trees]
-    evolved = angle_table(phenotypes, snake)
-    keep, shared = distinct_tables(evolved)
-    print(f"{len(trees)} random genotypes, {len(keep)} distinct angle tables (the largest group of "
-          f"genotypes with one table: {shared.max()}); each table counts once")
+    evolved, phenotypes = genotype_tables(snake, args.population,
+                                          np.random.default_rng(args.seed))
+    keep, inverse = distinct_trials(evolved)
+    shared = np.bincount(inverse)
+    print(f"{len(phenotypes)} random genotypes, {len(keep)} distinct angle tables (the largest "
+          f"group of genotypes with one table: {shared.max()}); each table counts once")
     evolved, phenotypes = evolved[keep], [phenotypes[i] for i in keep]
     reference = np.stack([g(snake) for g in REFERENCE_GAITS.values()])
     print(f"{'set':10s} {'n':>4s} {'mean cpu':>9s} {'mean gpu':>9s} {'med cpu':>8s} "

@@ -100,8 +100,8 @@ def main(argv=None) -> int:
           f"{', precise GPU build' if args.precise else ''})")
     # runs that evolve differently simulate different numbers of new genotypes: per trial, the
     # wall time compares across them
-    print(f"simulated {simulated} snake-trials (of new genotypes; {1e3 * total / simulated:.2f} "
-          "ms of wall time each)")
+    print(f"evaluated {simulated} snake-trials of new genotypes ({1e3 * total / simulated:.2f} "
+          "ms of wall time each; those whose tables are the same simulated once)")
     if not args.no_baseline:
         print(f"generation 0 of all {len(specs)} runs: {t_separate:.2f} s as {len(specs)} "
               f"launches, {t_batched:.2f} s as one launch  (x{t_separate / t_batched:.1f})")

@@ -4,9 +4,10 @@
 
 Runs ``simulate(..., profile=True)`` (``simulate_kernel``'s profiling variant: each snake's first
 lane reads the clock after every phase, barrier waits included, so the phases add up to its
-critical path) on random serpenoid tables at the launch shape ``simulate`` picks for each
-population, and prints each phase's share of the cycles summed over the snakes, with the
-kernel's wall time beside the profiled variant's (what the clock reads cost), and how many
+critical path) on random serpenoid tables (``--tables genotypes``: random genotypes') at the
+launch shape ``simulate`` picks for each population, and prints each phase's share of the
+cycles summed over the snakes, with the kernel's wall time beside the profiled variant's (what
+the clock reads cost), and how many
 active-set sweeps the joint solve makes a substep and how many of its block rows each
 refactors (the multiplier of the solve's phases). On the CPU it profiles one thread per snake.
 A second table gives what the warps pay for their slowest snake: on a GPU the snakes of a warp
@@ -31,7 +32,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.block_dim import precompile
-from bench.throughput import gait_tables
+from bench.throughput import TABLES, add_tables_option
 from snakewarp.physics import _simulate as sim
 from snakewarp.physics import simulate
 from snakewarp.physics._kernels import PHASES
@@ -88,6 +89,7 @@ def main() -> None:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--pops", nargs="+", type=int, default=[200, 4000, 20000])
     ap.add_argument("--steps", type=int, default=60)
+    add_tables_option(ap)
     ap.add_argument("--bandwidth", type=float, default=3.35, help="GPU memory, TB/s")
     ap.add_argument("--l2-mb", type=float, default=50.0, help="GPU L2 cache, MB (H100: 50)")
     args = ap.parse_args()
@@ -102,7 +104,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     cols, rows, waits, stores = [], {}, [], []
     for pop in args.pops:
-        tables = gait_tables(snake, pop, rng)
+        tables = TABLES[args.tables](snake, pop, rng)
         plain_s, plain = timed(tables, snake, args.device, False)
         prof_s, prof = timed(tables, snake, args.device, True)
         assert np.array_equal(plain.com, prof.com), "the profiled kernel changed the results"

@@ -7,7 +7,10 @@ Prints one row per device and population: wall seconds for one trial of the whol
 the ``mujoco`` package (``snakewarp.mujoco_twin``) is importable, MuJoCo (one CPU core, 1 ms
 timestep) and MuJoCo Warp (GPU) on the same model as ratios ``snakewarp speed / MuJoCo speed``.
 The CPU ratio is per core: snakewarp's CPU time is divided over the cores it used.
-Tables are random serpenoid sidewinding gaits (contacts and servos busy, like evolved gaits).
+Tables are random serpenoid sidewinding gaits (contacts and servos busy, like evolved gaits),
+or with ``--tables genotypes`` those of random genotypes of ``grammars/snake.bnf`` (ramped
+half-and-half, as a run's generation 0 and most of Fig. 5's populations: many bang-bang tables
+at the joint limits, coils full of self contacts).
 """
 
 from __future__ import annotations
@@ -36,6 +39,31 @@ def gait_tables(snake: SnakeConfig, pop: int, rng: np.random.Generator) -> np.nd
     phase = 2 * np.pi * t / period - beta * j
     tab = np.stack([0.5 * np.sin(phase), -0.25 * np.cos(phase)], axis=-1)
     return np.clip(tab, -snake.joint_limit_rad, snake.joint_limit_rad).astype(np.float32)
+
+
+def genotype_tables(snake: SnakeConfig, pop: int,
+                    rng: np.random.Generator) -> tuple[np.ndarray, list[str]]:
+    """([pop, steps, joints, 2] angle tables, their phenotypes) of ``pop`` random genotypes of
+    ``grammars/snake.bnf`` (ramped half-and-half, depths 6 to 12: GP's initial population)."""
+    import lpcsg
+    from snakewarp.controller import angle_table
+
+    grammar = lpcsg.Grammar.from_file(Path(__file__).resolve().parents[1] / "grammars"
+                                      / "snake.bnf")
+    phenotypes = [lpcsg.phenotype(t) for t in lpcsg.ramped_half_and_half(grammar, rng, pop, 6, 12)]
+    return angle_table(phenotypes, snake), phenotypes
+
+
+#: the tables ``--tables`` names: [pop, steps, joints, 2] for (snake, pop, rng)
+TABLES = {"serpenoid": gait_tables,
+          "genotypes": lambda snake, pop, rng: genotype_tables(snake, pop, rng)[0]}
+
+
+def add_tables_option(ap: argparse.ArgumentParser) -> None:
+    """``--tables serpenoid`` (the default) or ``genotypes``; read it back as
+    ``TABLES[args.tables]``."""
+    ap.add_argument("--tables", choices=sorted(TABLES), default="serpenoid",
+                    help="random serpenoid gaits, or random genotypes of grammars/snake.bnf")
 
 
 def time_snakewarp(tables: np.ndarray, snake: SnakeConfig, device: str,
@@ -93,6 +121,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=180)
     ap.add_argument("--substeps", type=int, default=None)
     add_precise_option(ap)
+    add_tables_option(ap)
     ap.add_argument("--mujoco-max-pop", type=int, default=2000,
                     help="skip the MuJoCo columns above this population (0: never run them)")
     args = ap.parse_args()
@@ -106,11 +135,11 @@ def main() -> None:
     print(
         f"snake: {snake.n_segments} spheres, {snake.substeps} substeps x {snake.n_steps} control "
         f"steps ({snake.dt_substep_s * 1e3:.2f} ms step, {snake.trial_s:.1f} s trial); "
-        f"{cores} CPU cores"
+        f"{cores} CPU cores; {args.tables} tables"
     )
     for device in devices:
         for pop in args.pops:
-            tables = gait_tables(snake, pop, rng)
+            tables = TABLES[args.tables](snake, pop, rng)
             wall, cpu = time_snakewarp(tables, snake, device)
             sub = pop * snake.n_steps * snake.substeps
             line = (

@@ -30,6 +30,23 @@ def plausible(rollout: Rollout) -> np.ndarray:
     return finite & (np.nan_to_num(rollout.max_speed_m_s, nan=np.inf) <= MAX_PLAUSIBLE_SPEED_M_S)
 
 
+def distinct_trials(trials: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(indices [k] of the first of each distinct trial of ``trials`` [n, ...], in order;
+    inverse [n], which of those k each trial is: ``trials[first][inverse]`` is ``trials``).
+    Distinct byte for byte, so that two trials taken for one are the same simulation (0.0
+    and -0.0 differ)."""
+    rows = np.ascontiguousarray(trials).reshape(len(trials), -1)
+    seen: dict[bytes, int] = {}
+    first: list[int] = []
+    inverse = np.empty(len(rows), np.int64)
+    for i, row in enumerate(rows):
+        k = seen.setdefault(row.tobytes(), len(first))
+        if k == len(first):
+            first.append(i)
+        inverse[i] = k
+    return np.array(first, np.int64), inverse
+
+
 class SnakeEvaluator:
     """Evaluates whole populations of snake phenotypes in one ``simulate`` call."""
 
@@ -51,6 +68,8 @@ class SnakeEvaluator:
         self.audit = audit
         #: trials scored 0 because the simulation became implausible (see ``plausible``)
         self.implausible = 0
+        #: trials simulated by ``fitness_of_trials``: the distinct ones of each call
+        self.simulated = 0
 
     @classmethod
     def from_config(cls, cfg: EvolveConfig) -> SnakeEvaluator:
@@ -107,13 +126,24 @@ class SnakeEvaluator:
 
     def fitness_of_trials(self, trials: np.ndarray) -> np.ndarray:
         """Fitness float64 [len(trials) // replicas] of ``trials`` (from ``trials``, possibly
-        of several batches one after the other), in one launch."""
+        of several batches one after the other), in one launch of the distinct ones: genotypes
+        whose tables are the same (many random ones clamp to the same constant pose) are
+        simulated once. The same fitness as simulating every trial, since a snake's trial does
+        not depend on the others in its launch (but in a hybrid "cuda:N+cpu" launch, which
+        device takes it)."""
         if len(trials) == 0:
             return np.zeros(0)
-        return self.score(self._simulate(trials)).reshape(-1, self.replicas).mean(axis=1)
+        first, inverse = distinct_trials(trials)
+        self.simulated += len(first)
+        fit = self.score(self._simulate(trials[first]), inverse)
+        return fit.reshape(-1, self.replicas).mean(axis=1)
 
-    def score(self, roll: Rollout) -> np.ndarray:
-        """Fitness float64 [pop] of simulated trials; implausible ones score 0."""
+    def score(self, roll: Rollout, inverse: np.ndarray | None = None) -> np.ndarray:
+        """Fitness float64 [pop] of simulated trials, implausible ones 0; with ``inverse``
+        [n], of the n trials ``roll``'s stand for (``distinct_trials``)."""
         ok = plausible(roll)
+        fit = np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0)
+        if inverse is not None:
+            ok, fit = ok[inverse], fit[inverse]
         self.implausible += int((~ok).sum())
-        return np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0)
+        return fit

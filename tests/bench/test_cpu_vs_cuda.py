@@ -1,21 +1,12 @@
-"""bench/cpu_vs_cuda.py: identical angle tables count once, and a device agrees with itself."""
+"""bench/cpu_vs_cuda.py: a device agrees with itself on every distinct table."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository root, for bench/
-
-
-def test_distinct_tables_keeps_the_first_of_each_in_order():
-    from bench.cpu_vs_cuda import distinct_tables
-
-    a, b, c = (np.full((3, 14, 2), v, np.float32) for v in (0.1, -0.2, 0.3))
-    keep, shared = distinct_tables(np.stack([b, a, b, c, a, b]))
-    assert keep.tolist() == [0, 1, 3] and shared.tolist() == [3, 2, 1]
 
 
 def test_the_cpu_against_itself_agrees_on_every_distinct_table(capsys):

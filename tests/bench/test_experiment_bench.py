@@ -17,8 +17,8 @@ def test_experiment_bench_reports_its_work_and_why_a_ratio_is_degenerate(capsys,
     assert be.main(args) == 0
     text = capsys.readouterr().out
     assert "generation 0 of all" not in text  # --no-baseline
-    trials = int(text.split("simulated ")[1].split()[0])
-    # every run simulated generation 0's population (8 genotypes) and some of generation 1's
+    trials = int(text.split("evaluated ")[1].split()[0])
+    # every run evaluated generation 0's population (8 genotypes) and some of generation 1's
     assert 2 * 8 <= trials <= 2 * 16
     # no run reaches fitness 100 in 5 steps: the ratio says that neither variant succeeded
     assert "effort ratio canonical / LMS: nan (neither succeeded)" in text

@@ -61,6 +61,31 @@ def test_ensemble_fitness_is_the_mean_of_its_perturbed_trials():
     assert not np.allclose(each[:, 1], each[:, 0])  # the perturbation reaches the physics
 
 
+def test_genotypes_with_one_table_are_simulated_once_with_the_same_fitness():
+    """fitness_of_trials simulates each distinct trial once (byte for byte) and gives every
+    trial its fitness: the same as simulating all of them."""
+    from snakewarp.controller import angle_table
+    from snakewarp.evaluate import SnakeEvaluator, distinct_trials
+    from snakewarp.physics import simulate
+
+    a, b, c = np.zeros(3), np.ones(3), -np.zeros(3)
+    first, inverse = distinct_trials(np.stack([b, a, b, c, a]))
+    assert first.tolist() == [0, 1, 3] and inverse.tolist() == [0, 1, 0, 2, 1]  # -0.0 is its own
+
+    s = SnakeConfig(n_steps=20)
+    wave = "(sin (+ (* time 6.0) segment_id)) ; (cos (+ (* time 6.0) segment_id))"
+    # three phenotypes, two tables: "(* 2.0 1.5708)" and "3.1416" both clamp to the limit
+    phen = [wave, "(* 2.0 1.5708) ; 0.0", wave, "3.1416 ; 0.0", "(sin (* time 9.0)) ; 0.5"]
+    ev = SnakeEvaluator(s)
+    fit = ev(phen)
+    assert ev.simulated == 3
+    table = angle_table(phen, s)
+    assert np.array_equal(fit, fitness(simulate(table, s).com, s))
+    assert fit[0] == fit[2] and fit[1] == fit[3]
+    ens = SnakeEvaluator(s, replicas=2, noise_rad=0.02)
+    assert np.array_equal(ens(phen)[[0, 1]], ens(phen[:2])) and ens.simulated == 6 + 4
+
+
 def test_resampled_perturbations_depend_on_the_generation_only():
     """fitness_resample draws each generation's perturbations from its number: the same
     generation always gets the same ones (a resumed run repeats), another gets others."""
