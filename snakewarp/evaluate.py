@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -30,21 +31,31 @@ def plausible(rollout: Rollout) -> np.ndarray:
     return finite & (np.nan_to_num(rollout.max_speed_m_s, nan=np.inf) <= MAX_PLAUSIBLE_SPEED_M_S)
 
 
+def trial_keys(trials: np.ndarray) -> list[bytes]:
+    """A 128-bit BLAKE2 digest of each trial of ``trials`` [n, ...]: equal keys, byte-for-byte
+    equal trials, and so the same simulation (0.0 and -0.0 differ)."""
+    rows = np.ascontiguousarray(trials).reshape(len(trials), -1)
+    return [hashlib.blake2b(row, digest_size=16).digest() for row in rows]
+
+
 def distinct_trials(trials: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(indices [k] of the first of each distinct trial of ``trials`` [n, ...], in order;
-    inverse [n], which of those k each trial is: ``trials[first][inverse]`` is ``trials``).
-    Distinct byte for byte, so that two trials taken for one are the same simulation (0.0
-    and -0.0 differ)."""
-    rows = np.ascontiguousarray(trials).reshape(len(trials), -1)
+    inverse [n], which of those k each trial is: ``trials[first][inverse]`` is ``trials``),
+    distinct as ``trial_keys`` tells."""
     seen: dict[bytes, int] = {}
     first: list[int] = []
-    inverse = np.empty(len(rows), np.int64)
-    for i, row in enumerate(rows):
-        k = seen.setdefault(row.tobytes(), len(first))
+    inverse = np.empty(len(trials), np.int64)
+    for i, key in enumerate(trial_keys(trials)):
+        k = seen.setdefault(key, len(first))
         if k == len(first):
             first.append(i)
         inverse[i] = k
     return np.array(first, np.int64), inverse
+
+
+#: most trials a ``SnakeEvaluator`` remembers the outcome of (the oldest are forgotten first;
+#: about 150 bytes each)
+MEMO_TRIALS = 1 << 20
 
 
 class SnakeEvaluator:
@@ -68,8 +79,11 @@ class SnakeEvaluator:
         self.audit = audit
         #: trials scored 0 because the simulation became implausible (see ``plausible``)
         self.implausible = 0
-        #: trials simulated by ``fitness_of_trials``: the distinct ones of each call
+        #: trials simulated by ``fitness_of_trials``: those it had not simulated before
         self.simulated = 0
+        #: ``trial_keys`` key -> (fitness, plausible) of the trials simulated so far (not on a
+        #: hybrid "cuda:N+cpu" device, where which device takes a trial depends on its batch)
+        self._memo: dict[bytes, tuple[float, bool]] = {}
 
     @classmethod
     def from_config(cls, cfg: EvolveConfig) -> SnakeEvaluator:
@@ -126,24 +140,35 @@ class SnakeEvaluator:
 
     def fitness_of_trials(self, trials: np.ndarray) -> np.ndarray:
         """Fitness float64 [len(trials) // replicas] of ``trials`` (from ``trials``, possibly
-        of several batches one after the other), in one launch of the distinct ones: genotypes
-        whose tables are the same (many random ones clamp to the same constant pose) are
-        simulated once. The same fitness as simulating every trial, since a snake's trial does
-        not depend on the others in its launch (but in a hybrid "cuda:N+cpu" launch, which
-        device takes it)."""
+        of several batches one after the other), in one launch of the distinct ones that this
+        evaluator has not simulated before: genotypes whose tables are the same (many random
+        ones clamp to one constant pose, and generations bring back tables of earlier ones)
+        are simulated once. The same fitness as simulating every trial, since a snake's trial
+        does not depend on the others in its launch; on a hybrid "cuda:N+cpu" device, where
+        which device takes a trial does, only the duplicates within one call are."""
         if len(trials) == 0:
             return np.zeros(0)
-        first, inverse = distinct_trials(trials)
-        self.simulated += len(first)
-        fit = self.score(self._simulate(trials[first]), inverse)
+        memo = self._memo if "+" not in self.device else {}
+        keys = trial_keys(trials)
+        new: dict[bytes, int] = {}
+        for i, key in enumerate(keys):
+            if key not in memo:
+                new.setdefault(key, i)
+        if new:
+            roll = self._simulate(trials[np.fromiter(new.values(), np.int64, len(new))])
+            ok = plausible(roll)
+            fit = np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0)
+            memo.update(zip(new, zip(fit.tolist(), ok.tolist())))
+            self.simulated += len(new)
+        out = [memo[key] for key in keys]
+        self.implausible += sum(not good for _, good in out)
+        while len(memo) > MEMO_TRIALS:
+            del memo[next(iter(memo))]
+        fit = np.array([f for f, _ in out], np.float64)
         return fit.reshape(-1, self.replicas).mean(axis=1)
 
-    def score(self, roll: Rollout, inverse: np.ndarray | None = None) -> np.ndarray:
-        """Fitness float64 [pop] of simulated trials, implausible ones 0; with ``inverse``
-        [n], of the n trials ``roll``'s stand for (``distinct_trials``)."""
+    def score(self, roll: Rollout) -> np.ndarray:
+        """Fitness float64 [pop] of simulated trials; implausible ones score 0."""
         ok = plausible(roll)
-        fit = np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0)
-        if inverse is not None:
-            ok, fit = ok[inverse], fit[inverse]
         self.implausible += int((~ok).sum())
-        return fit
+        return np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0)

@@ -62,8 +62,8 @@ def test_ensemble_fitness_is_the_mean_of_its_perturbed_trials():
 
 
 def test_genotypes_with_one_table_are_simulated_once_with_the_same_fitness():
-    """fitness_of_trials simulates each distinct trial once (byte for byte) and gives every
-    trial its fitness: the same as simulating all of them."""
+    """fitness_of_trials simulates each distinct trial (byte for byte) once, in any call of
+    the evaluator, and gives every trial its fitness: the same as simulating all of them."""
     from snakewarp.controller import angle_table
     from snakewarp.evaluate import SnakeEvaluator, distinct_trials
     from snakewarp.physics import simulate
@@ -82,8 +82,12 @@ def test_genotypes_with_one_table_are_simulated_once_with_the_same_fitness():
     table = angle_table(phen, s)
     assert np.array_equal(fit, fitness(simulate(table, s).com, s))
     assert fit[0] == fit[2] and fit[1] == fit[3]
+    # a later call simulates only what this evaluator has not seen: nothing here
+    assert np.array_equal(ev(phen[::-1]), fit[::-1]) and ev.simulated == 3
+    assert np.array_equal(ev(phen[:2] + ["0.5 ; 0.5"]), [*fit[:2], ev(["0.5 ; 0.5"])[0]])
+    assert ev.simulated == 4
     ens = SnakeEvaluator(s, replicas=2, noise_rad=0.02)
-    assert np.array_equal(ens(phen)[[0, 1]], ens(phen[:2])) and ens.simulated == 6 + 4
+    assert np.array_equal(ens(phen)[[0, 1]], ens(phen[:2])) and ens.simulated == 6
 
 
 def test_resampled_perturbations_depend_on_the_generation_only():
