@@ -54,8 +54,8 @@ def distinct_trials(trials: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 #: most trials a ``SnakeEvaluator`` remembers the outcome of (the oldest are forgotten first;
-#: about 150 bytes each)
-MEMO_TRIALS = 1 << 20
+#: about 150 bytes each, 40 MB in all)
+MEMO_TRIALS = 1 << 18
 
 
 class SnakeEvaluator:

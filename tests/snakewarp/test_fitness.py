@@ -90,6 +90,20 @@ def test_genotypes_with_one_table_are_simulated_once_with_the_same_fitness():
     assert np.array_equal(ens(phen)[[0, 1]], ens(phen[:2])) and ens.simulated == 6
 
 
+def test_the_evaluator_forgets_its_oldest_trials_first(monkeypatch):
+    """The evaluator's memory of simulated trials is bounded (MEMO_TRIALS): past it the oldest
+    go, and a forgotten trial is simulated again, to the same fitness."""
+    from snakewarp import evaluate
+
+    monkeypatch.setattr(evaluate, "MEMO_TRIALS", 2)
+    ev = evaluate.SnakeEvaluator(SnakeConfig(n_steps=5))
+    phen = ["0.1 ; 0.0", "0.2 ; 0.0", "0.3 ; 0.0"]
+    fit = ev(phen)
+    assert ev.simulated == 3
+    assert ev(phen[:1])[0] == fit[0] and ev.simulated == 4  # 0.1 was the oldest
+    assert ev(phen[2:])[0] == fit[2] and ev.simulated == 4  # 0.3 is still known
+
+
 def test_resampled_perturbations_depend_on_the_generation_only():
     """fitness_resample draws each generation's perturbations from its number: the same
     generation always gets the same ones (a resumed run repeats), another gets others."""
