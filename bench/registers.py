@@ -28,9 +28,10 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-#: lanes and build ("f" fast_math, "p" precise): the fast_math build (the default until the
-#: twentieth session, whose counts the physics README compares) at the launch shapes the GPU
-#: uses (``cuda_launch``: 1 lane per snake for large populations, 4-16 for small), and precise;
+#: lanes and build ("f" fast_math, "p" precise): the fast_math build (the default but in the
+#: twentieth and twenty-first sessions; the physics README compares its counts) at the launch
+#: shapes the GPU uses (``cuda_launch``: 1 lane per snake for large populations, 4-16 for
+#: small), and precise;
 #: a suffix "/regN" caps the registers at N, "/smemN" spills to shared memory for blocks of N
 #: (``simulate_kernel``'s build options, bench/cuda_options.py), e.g. "1f/reg168"
 VARIANTS = "1f,4f,8f,16f,1p"
