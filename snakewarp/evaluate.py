@@ -155,9 +155,8 @@ class SnakeEvaluator:
             if key not in memo:
                 new.setdefault(key, i)
         if new:
-            roll = self._simulate(trials[np.fromiter(new.values(), np.int64, len(new))])
-            ok = plausible(roll)
-            fit = np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0)
+            fit, ok = self._outcome(
+                self._simulate(trials[np.fromiter(new.values(), np.int64, len(new))]))
             memo.update(zip(new, zip(fit.tolist(), ok.tolist())))
             self.simulated += len(new)
         out = [memo[key] for key in keys]
@@ -169,6 +168,11 @@ class SnakeEvaluator:
 
     def score(self, roll: Rollout) -> np.ndarray:
         """Fitness float64 [pop] of simulated trials; implausible ones score 0."""
-        ok = plausible(roll)
+        fit, ok = self._outcome(roll)
         self.implausible += int((~ok).sum())
-        return np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0)
+        return fit
+
+    def _outcome(self, roll: Rollout) -> tuple[np.ndarray, np.ndarray]:
+        """(fitness float64 [pop], 0 where implausible; plausible bool [pop]) of ``roll``."""
+        ok = plausible(roll)
+        return np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0), ok
