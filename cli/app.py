@@ -80,6 +80,14 @@ def _resampling(on: bool) -> dict:
     return {"fitness_resample": True, "gp.cache_fitness": False} if on else {}
 
 
+def _int_list(text: str, option: str) -> list[int]:
+    """The comma-separated integers of ``option``'s value, or a ValueError naming it."""
+    try:
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"{option}: expected comma-separated integers, got {text!r}") from None
+
+
 @app.command()
 def evolve(
     grammar: Path = typer.Option(Path("grammars/snake.bnf"), help="BNF grammar file"),
@@ -341,12 +349,22 @@ def report_cmd(
     out: Optional[Path] = typer.Option(None, help="output folder (EXP_DIR/report)"),
     mujoco: bool = typer.Option(False, help="also run every best-of-run gait in MuJoCo (needs "
                                             "the mujoco extra) and tabulate its fitness there"),
+    substeps: Optional[str] = typer.Option(
+        None, help="also run every best-of-run gait at these physics substeps per control step "
+                   "(comma-separated, e.g. 80,320) and tabulate its fitness there"),
+    device: Optional[str] = typer.Option(None, help="device of those re-runs (each run's own)"),
 ) -> None:
     """Write the experiment's report: the paper's panels, a table beside the paper's values, CSV."""
     from snakewarp.report import write_report
 
     try:
-        typer.echo(f"report written to {write_report(exp_dir, out, fmt, mujoco=mujoco)}")
+        counts = _int_list(substeps, "--substeps") if substeps else ()
+        if device:
+            from snakewarp.physics import check_device
+
+            check_device(device)
+        path = write_report(exp_dir, out, fmt, mujoco=mujoco, substeps=counts, device=device)
+        typer.echo(f"report written to {path}")
     except (*_user_errors(), ImportError) as e:
         _fail(str(e))
 

@@ -32,9 +32,10 @@ import json
 import math
 import re
 import shutil
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -43,6 +44,9 @@ from matplotlib.ticker import MaxNLocator
 
 from lpcsg import stats
 from snakewarp.paper_values import PAPER_NOTES, PaperValue, paper_values, preset_for
+
+if TYPE_CHECKING:
+    from snakewarp.replay import Genotype
 
 #: Confidence levels z of the computational effort I(M, i, z) (the paper uses 0.9).
 EFFORT_Z = (0.9, 0.99)
@@ -747,13 +751,18 @@ def write_report(
     n_boot: int = 2000,
     seed: int = 0,
     mujoco: bool = False,
+    substeps: Sequence[int] = (),
+    device: str | None = None,
 ) -> Path:
     """Write the report of the experiment in ``exp_dir``; returns the report file's path.
 
     ``fmt``: "md" (Markdown beside ``figures/``) or "html" (one file with images embedded).
     ``n_boot`` bootstrap resamples drawn with ``numpy.random.default_rng(seed)``. ``mujoco``:
     also run every best-of-run gait in MuJoCo (``snakewarp.mujoco_twin``, the ``mujoco`` extra)
-    and tabulate its fitness there beside the run's (``csv/mujoco.csv``).
+    and tabulate its fitness there beside the run's (``csv/mujoco.csv``). ``substeps``: also
+    run every best-of-run gait at each of these physics substep counts (finer steps than the
+    run's tell which fitness the step itself made) and tabulate it (``csv/substeps.csv``), on
+    ``device`` (default: the device each run used).
     """
     if fmt not in ("md", "html"):
         raise ValueError(f"unknown report format {fmt!r}; valid: md, html")
@@ -770,6 +779,9 @@ def write_report(
     csvs = _write_csvs(out / "csv", analyses, rows_by_cond)
     if mujoco:
         csvs.append(_mujoco_section(doc, analyses, out / "csv" / "mujoco.csv"))
+    if substeps:
+        csvs.append(_substeps_section(doc, analyses, substeps, device,
+                                      out / "csv" / "substeps.csv"))
     _method_section(doc, n_boot, seed)
     doc.h(2, "Data")
     doc.links(csvs)
@@ -871,7 +883,6 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path) -> Pa
     """Every finished run's best-of-run gait in MuJoCo beside the fitness the run recorded."""
     import lpcsg
     from snakewarp.mujoco_twin import CHECK_TIMESTEP_S, evaluate_in_mujoco
-    from snakewarp.replay import load_genotype
 
     doc.h(2, "Best-of-run gaits in MuJoCo")
     doc.p(f"Each finished run's best-of-run gait, its angle table run in MuJoCo (the same robot, "
@@ -881,25 +892,80 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path) -> Pa
           "ratio far above 1 means the gait uses something this engine rewards and MuJoCo does "
           "not (physics README, \"Evolved gaits\").")
     rows, csv_rows = [], []
-    for cs in analyses:
-        for r in cs.condition.runs:
-            if not r.done:
-                continue
-            g = load_genotype(r.path)
-            mj = evaluate_in_mujoco([lpcsg.phenotype(g.tree)], g.cfg, ensemble=True)
-            here = float(g.recorded_fitness)
-            there = float(mj.get("ensemble_fitness", mj["fitness"])[0])
-            ratio = here / there if there > 0 else math.inf
-            label = f"{cs.condition.name}/{r.name}" if cs.condition.name else r.name
-            rows.append([label, f"{here:.2f}", f"{there:.2f}", f"{ratio:.2f}"])
-            csv_rows.append([label, here, there, ratio, float(mj["heading_deg"][0])])
+    for label, g in _best_of_runs(analyses):
+        mj = evaluate_in_mujoco([lpcsg.phenotype(g.tree)], g.cfg, ensemble=True)
+        here = float(g.recorded_fitness)
+        there = float(mj.get("ensemble_fitness", mj["fitness"])[0])
+        ratio = here / there if there > 0 else math.inf
+        rows.append([label, f"{here:.2f}", f"{there:.2f}", f"{ratio:.2f}"])
+        csv_rows.append([label, here, there, ratio, float(mj["heading_deg"][0])])
     doc.table(["run", "fitness (run)", "fitness in MuJoCo", "ratio"], rows)
-    if csv_rows:
-        ratios = sorted(row[3] for row in csv_rows)
-        doc.p(f"Median ratio {ratios[len(ratios) // 2]:.2f} over {len(ratios)} gaits "
-              f"(range {ratios[0]:.2f}-{ratios[-1]:.2f}).")
+    _median_ratio(doc, [row[3] for row in csv_rows], "")
     return _write_csv(path, ["run", "fitness", "mujoco_fitness", "ratio", "mujoco_heading_deg"],
                       csv_rows)
+
+
+def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Sequence[int],
+                      device: str | None, path: Path) -> Path:
+    """Every finished run's best-of-run gait at each of ``substeps`` physics substeps per
+    control step, beside the fitness the run recorded."""
+    import lpcsg
+    from snakewarp.config import merge
+    from snakewarp.evaluate import SnakeEvaluator
+
+    counts = sorted({int(n) for n in substeps})
+    if counts[0] < 1:
+        raise ValueError(f"report: substeps must be positive, got {counts[0]}")
+    gaits = list(_best_of_runs(analyses))
+    fits = np.zeros((len(gaits), len(counts)))
+    # the gaits of one setting (most experiments have one) in one launch per count
+    groups: dict[str, list[int]] = {}
+    for k, (_, g) in enumerate(gaits):
+        groups.setdefault(g.cfg.model_dump_json(exclude={"snake": {"substeps"}}), []).append(k)
+    for members in groups.values():
+        cfg = gaits[members[0]][1].cfg
+        phens = [lpcsg.phenotype(gaits[k][1].tree) for k in members]
+        for c, n in enumerate(counts):
+            setting = merge(cfg, {"snake.substeps": n, **({"device": device} if device else {})})
+            fits[members, c] = SnakeEvaluator.from_config(setting)(phens)
+    doc.h(2, "Best-of-run gaits at other physics steps")
+    finest = counts[-1]
+    doc.p(f"Each finished run's best-of-run gait simulated again with {', '.join(map(str, counts))}"
+          " physics substeps per control step (the same trial, scene, damage and, for a run that "
+          "scored perturbed replicas, their mean over generation 0's perturbations). A fitness "
+          "that falls as the step is refined was made by the step (physics README, \"Self-contact "
+          "friction creeps at the default step\"); the ratio is the run's fitness over the one at "
+          f"{finest} substeps.")
+    rows, csv_rows = [], []
+    for (label, g), f in zip(gaits, fits):
+        here = float(g.recorded_fitness)
+        ratio = here / f[-1] if f[-1] > 0 else math.inf
+        rows.append([label, f"{here:.2f} ({g.cfg.snake.substeps})", *(f"{x:.2f}" for x in f),
+                     f"{ratio:.2f}"])
+        csv_rows.append([label, g.cfg.snake.substeps, here, *f.tolist(), ratio])
+    doc.table(["run", "fitness (run; its substeps)", *(f"at {n}" for n in counts),
+               f"ratio to {finest}"], rows)
+    _median_ratio(doc, [row[-1] for row in csv_rows], f" to the fitness at {finest} substeps")
+    return _write_csv(path, ["run", "substeps", "fitness", *(f"fitness_{n}" for n in counts),
+                             f"ratio_{finest}"], csv_rows)
+
+
+def _best_of_runs(analyses: list[ConditionStats]) -> Iterator[tuple[str, Genotype]]:
+    """(label, best-of-run genotype) of every finished run, condition by condition."""
+    from snakewarp.replay import load_genotype
+
+    for cs in analyses:
+        for r in cs.condition.runs:
+            if r.done:
+                label = f"{cs.condition.name}/{r.name}" if cs.condition.name else r.name
+                yield label, load_genotype(r.path)
+
+
+def _median_ratio(doc: _Doc, ratios: list[float], of: str) -> None:
+    if ratios:
+        ratios = sorted(ratios)
+        doc.p(f"Median ratio{of} {ratios[len(ratios) // 2]:.2f} over {len(ratios)} gaits "
+              f"(range {ratios[0]:.2f}-{ratios[-1]:.2f}).")
 
 
 def _figures(doc: _Doc, cs: ConditionStats, figs: Path) -> None:

@@ -174,3 +174,29 @@ def test_report_runs_the_best_gaits_in_mujoco(fig5, tmp_path):
     for row in rows:
         ratio = float(row["fitness"]) / float(row["mujoco_fitness"])
         assert float(row["ratio"]) == pytest.approx(ratio)
+
+
+def test_report_runs_the_best_gaits_at_other_substeps(fig5, tmp_path):
+    import csv
+
+    out, _ = fig5
+    r = runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "rep"), "--substeps",
+                            "40,20", "--device", "cpu"])
+    assert r.exit_code == 0, r.output
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "## Best-of-run gaits at other physics steps" in text and "ratio to 40" in text
+    with (tmp_path / "rep" / "csv" / "substeps.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert sorted(row["run"] for row in rows) == sorted(
+        p.name for p in (out / "runs").iterdir())
+    for row in rows:
+        assert row["substeps"] == "20"
+        # at the run's own step the gait scores what the run recorded, bit for bit
+        assert float(row["fitness_20"]) == float(row["fitness"])
+        assert float(row["ratio_40"]) == pytest.approx(
+            float(row["fitness"]) / float(row["fitness_40"]))
+    assert any(row["fitness_40"] != row["fitness"] for row in rows)  # the step matters
+    for bad in ("0", "20,x"):
+        r = runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "bad"),
+                                "--substeps", bad])
+        assert r.exit_code == 2 and "substeps" in r.output, r.output
