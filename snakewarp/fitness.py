@@ -1,5 +1,6 @@
 """Fitness of a trial (paper Section 2.2.4): velocity of the centre of mass over the trial, scaled
-so that 100 means a displacement of twice the body length during the trial."""
+so that 100 means a displacement of twice the body length during the trial; and what is
+reported beside it: the heading, and how much of the trial the snake touches itself."""
 
 from __future__ import annotations
 
@@ -36,3 +37,19 @@ def heading_deg(com: np.ndarray) -> np.ndarray:
     degrees from +x (counterclockwise seen from above)."""
     d = np.asarray(com, dtype=np.float64)[:, -1, :2] - np.asarray(com, dtype=np.float64)[:, 0, :2]
     return np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+
+
+#: two spheres touch when their centres are closer than a diameter times 1 + this (the
+#: push-out leaves touching spheres a diameter apart, up to rounding)
+TOUCH_SLACK = 0.02
+
+
+def self_contact_share(segments: np.ndarray, radius_m: float) -> np.ndarray:
+    """Share [pop] of the samples of ``segments`` [pop, T, n_segments, 3] (m) at which some two
+    segments that are not neighbours touch (three or more apart: two apart cannot touch within
+    the joint limits). Evolved gaits that lean on such contacts are the least trustworthy
+    (physics README, "Self-contact friction creeps at the default step")."""
+    x = np.asarray(segments, dtype=np.float64)
+    i, k = np.triu_indices(x.shape[2], 3)
+    dist = np.linalg.norm(x[:, :, i] - x[:, :, k], axis=-1)  # [pop, T, pairs]
+    return (dist < 2.0 * radius_m * (1.0 + TOUCH_SLACK)).any(axis=2).mean(axis=1)

@@ -9,7 +9,7 @@ from pathlib import Path
 import lpcsg
 from snakewarp.config import EvolveConfig, merge, run_config, scene_overrides
 from snakewarp.evaluate import SnakeEvaluator
-from snakewarp.fitness import displacement, heading_deg
+from snakewarp.fitness import displacement, heading_deg, self_contact_share
 from snakewarp.physics import physics_fingerprint
 from snakewarp.rundir import atomic_write, read_json
 
@@ -112,6 +112,7 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
         "max_speed_m_s": float(roll.max_speed_m_s[0]),
         "max_torque_ratio": float(roll.max_torque_ratio[0]),
         "over_torque_share": float(roll.over_torque_share[0]),
+        "self_contact_share": float(self_contact_share(roll.segments, s.radius_m)[0]),
         "files": files,
         **summary_mj,
     }
@@ -145,6 +146,10 @@ def replay(genotype: Genotype, out_dir: str | Path, scene: str | None = None,
                  f"{100 * summary['over_torque_share']:.2f} % of servo-substeps over 1.05x")
     lines.append(f"plausibility   fastest sphere {summary['max_speed_m_s']:.2f} m/s, deepest "
                  f"overlap {1000 * summary['max_penetration_m']:.1f} mm")
+    touch = summary["self_contact_share"]
+    lines.append(f"self contacts  at {100 * touch:.0f} % of the control steps" + (
+        " (a fitness that rests on them may be the step's: check it with --set "
+        "snake.substeps=320)" if touch > 0 else ""))
     atomic_write(out / "fitness.txt", "\n".join(lines) + "\n")
     return summary
 

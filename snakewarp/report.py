@@ -912,42 +912,47 @@ def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Seque
     import lpcsg
     from snakewarp.config import merge
     from snakewarp.evaluate import SnakeEvaluator
+    from snakewarp.fitness import self_contact_share
 
     counts = sorted({int(n) for n in substeps})
     if counts[0] < 1:
         raise ValueError(f"report: substeps must be positive, got {counts[0]}")
     gaits = list(_best_of_runs(analyses))
     fits = np.zeros((len(gaits), len(counts)))
+    touch = np.zeros(len(gaits))  # share of the run's own trial in self contact
     # the gaits of one setting (most experiments have one) in one launch per count
     groups: dict[str, list[int]] = {}
     for k, (_, g) in enumerate(gaits):
         groups.setdefault(g.cfg.model_dump_json(exclude={"snake": {"substeps"}}), []).append(k)
     for members in groups.values():
-        cfg = gaits[members[0]][1].cfg
+        cfg = merge(gaits[members[0]][1].cfg, {"device": device} if device else {})
         phens = [lpcsg.phenotype(gaits[k][1].tree) for k in members]
+        roll = SnakeEvaluator.from_config(cfg).rollout(phens, record="segments")
+        touch[members] = self_contact_share(roll.segments, cfg.snake.radius_m)
         for c, n in enumerate(counts):
-            setting = merge(cfg, {"snake.substeps": n, **({"device": device} if device else {})})
-            fits[members, c] = SnakeEvaluator.from_config(setting)(phens)
+            fits[members, c] = SnakeEvaluator.from_config(merge(cfg, {"snake.substeps": n}))(phens)
     doc.h(2, "Best-of-run gaits at other physics steps")
     finest = counts[-1]
     doc.p(f"Each finished run's best-of-run gait simulated again with {', '.join(map(str, counts))}"
           " physics substeps per control step (the same trial, scene, damage and, for a run that "
           "scored perturbed replicas, their mean over generation 0's perturbations). A fitness "
           "that falls as the step is refined was made by the step (physics README, \"Self-contact "
-          "friction creeps at the default step\"); the ratio is the run's fitness over the one at "
-          f"{finest} substeps.")
+          "friction creeps at the default step\"), most often in gaits that touch themselves "
+          "(self contacts: the share of the run's own trial, unperturbed, at which two segments "
+          f"that are not neighbours touch); the ratio is the run's fitness over the one at {finest}"
+          " substeps.")
     rows, csv_rows = [], []
-    for (label, g), f in zip(gaits, fits):
+    for (label, g), f, t in zip(gaits, fits, touch):
         here = float(g.recorded_fitness)
         ratio = here / f[-1] if f[-1] > 0 else math.inf
-        rows.append([label, f"{here:.2f} ({g.cfg.snake.substeps})", *(f"{x:.2f}" for x in f),
-                     f"{ratio:.2f}"])
-        csv_rows.append([label, g.cfg.snake.substeps, here, *f.tolist(), ratio])
-    doc.table(["run", "fitness (run; its substeps)", *(f"at {n}" for n in counts),
-               f"ratio to {finest}"], rows)
+        rows.append([label, f"{here:.2f} ({g.cfg.snake.substeps})", f"{100 * t:.0f} %",
+                     *(f"{x:.2f}" for x in f), f"{ratio:.2f}"])
+        csv_rows.append([label, g.cfg.snake.substeps, here, float(t), *f.tolist(), ratio])
+    doc.table(["run", "fitness (run; its substeps)", "self contacts",
+               *(f"at {n}" for n in counts), f"ratio to {finest}"], rows)
     _median_ratio(doc, [row[-1] for row in csv_rows], f" to the fitness at {finest} substeps")
-    return _write_csv(path, ["run", "substeps", "fitness", *(f"fitness_{n}" for n in counts),
-                             f"ratio_{finest}"], csv_rows)
+    return _write_csv(path, ["run", "substeps", "fitness", "self_contact_share",
+                             *(f"fitness_{n}" for n in counts), f"ratio_{finest}"], csv_rows)
 
 
 def _best_of_runs(analyses: list[ConditionStats]) -> Iterator[tuple[str, Genotype]]:

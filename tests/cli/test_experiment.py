@@ -190,7 +190,7 @@ def test_report_runs_the_best_gaits_at_other_substeps(fig5, tmp_path):
     assert sorted(row["run"] for row in rows) == sorted(
         p.name for p in (out / "runs").iterdir())
     for row in rows:
-        assert row["substeps"] == "20"
+        assert row["substeps"] == "20" and 0.0 <= float(row["self_contact_share"]) <= 1.0
         # at the run's own step the gait scores what the run recorded, bit for bit
         assert float(row["fitness_20"]) == float(row["fitness"])
         assert float(row["ratio_40"]) == pytest.approx(

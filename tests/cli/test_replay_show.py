@@ -24,6 +24,7 @@ def test_replay_run_dir_and_genotype_file(tmp_path, tiny_config):
     assert rep["fitness"] == rep["recorded_fitness"]
     text = (run / "replay" / "fitness.txt").read_text()
     assert "recorded" in text and "servo torque" in text and "plausibility" in text
+    assert "self contacts" in text and 0.0 <= rep["self_contact_share"] <= 1.0
     assert 0.0 <= rep["over_torque_share"] <= 1.0 and rep["max_torque_ratio"] >= 0.0
     assert 0.0 <= rep["max_speed_m_s"] < 20.0 and rep["max_penetration_m"] < 0.005
     # a bare genotype file replays with default settings (180 steps here, not the run's 20)

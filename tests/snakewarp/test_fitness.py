@@ -134,3 +134,31 @@ def test_resampling_needs_replicas_and_no_fitness_cache(fields, message):
     ok = validate_config({"fitness_resample": True, "fitness_replicas": 4,
                           "gp": {"cache_fitness": False}})
     assert ok.fitness_resample
+
+
+def test_self_contact_share_counts_samples_where_non_neighbours_touch():
+    from snakewarp.fitness import self_contact_share
+
+    r = 0.05
+    straight = np.zeros((1, 4, 15, 3))
+    straight[..., 0] = np.arange(15) * 2 * r
+    assert self_contact_share(straight, r)[0] == 0.0
+    coiled = straight.copy()
+    coiled[0, 1, 3] = coiled[0, 1, 0] + [0.0, 2 * r, 0.0]  # segment 3 beside the head
+    coiled[0, 2, 2] = coiled[0, 2, 0] + [0.0, 2 * r, 0.0]  # two apart: not counted
+    assert self_contact_share(coiled, r)[0] == pytest.approx(0.25)
+    coiled[0, 3, 9] = coiled[0, 3, 14] + [0.0, 2.03 * r, 0.0]  # 1.5 % apart: touching
+    assert self_contact_share(coiled, r)[0] == pytest.approx(0.5)
+
+
+def test_reference_gaits_never_touch_themselves_and_the_upright_arc_does():
+    from snakewarp import gaits
+    from snakewarp.controller import joint_angles
+    from snakewarp.fitness import self_contact_share
+    from snakewarp.physics import simulate
+
+    s = SnakeConfig()
+    tabs = np.stack([g(s) for g in gaits.REFERENCE_GAITS.values()]
+                    + [joint_angles("(- segment_id time) ; 3.1416", s)])
+    share = self_contact_share(simulate(tabs, s, record="segments").segments, s.radius_m)
+    assert np.all(share[:-1] == 0.0) and share[-1] > 0.2, share
