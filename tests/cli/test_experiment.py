@@ -158,37 +158,37 @@ def test_set_reaches_every_run_of_an_experiment(tmp_path, tiny_config):
     assert r.exit_code == 2 and "snake.substeps" in r.output
 
 
-def test_report_runs_the_best_gaits_in_mujoco(fig5, tmp_path):
+def _report_rows(out, folder, heading, table, *options):
+    """Write the report of ``out`` with ``options`` into ``folder``; check that it has the
+    section ``heading``, with a median ratio, and return its table ``csv/table``: a row a run."""
     import csv
 
-    pytest.importorskip("mujoco")
-    out, _ = fig5
-    r = runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "rep"), "--mujoco"])
+    r = runner.invoke(app, ["report", str(out), "--out", str(folder), *options])
     assert r.exit_code == 0, r.output
-    text = (tmp_path / "rep" / "report.md").read_text()
-    assert "## Best-of-run gaits in MuJoCo" in text and "Median ratio" in text
-    with (tmp_path / "rep" / "csv" / "mujoco.csv").open() as f:
+    text = (folder / "report.md").read_text()
+    assert f"## {heading}" in text and "Median ratio" in text
+    with (folder / "csv" / table).open() as f:
         rows = list(csv.DictReader(f))
     assert sorted(row["run"] for row in rows) == sorted(
         p.name for p in (out / "runs").iterdir())
+    return text, rows
+
+
+def test_report_runs_the_best_gaits_in_mujoco(fig5, tmp_path):
+    pytest.importorskip("mujoco")
+    out, _ = fig5
+    _, rows = _report_rows(out, tmp_path / "rep", "Best-of-run gaits in MuJoCo", "mujoco.csv",
+                           "--mujoco")
     for row in rows:
         ratio = float(row["fitness"]) / float(row["mujoco_fitness"])
         assert float(row["ratio"]) == pytest.approx(ratio)
 
 
 def test_report_runs_the_best_gaits_at_other_substeps(fig5, tmp_path):
-    import csv
-
     out, _ = fig5
-    r = runner.invoke(app, ["report", str(out), "--out", str(tmp_path / "rep"), "--substeps",
-                            "40,20", "--device", "cpu"])
-    assert r.exit_code == 0, r.output
-    text = (tmp_path / "rep" / "report.md").read_text()
-    assert "## Best-of-run gaits at other physics steps" in text and "ratio to 40" in text
-    with (tmp_path / "rep" / "csv" / "substeps.csv").open() as f:
-        rows = list(csv.DictReader(f))
-    assert sorted(row["run"] for row in rows) == sorted(
-        p.name for p in (out / "runs").iterdir())
+    text, rows = _report_rows(out, tmp_path / "rep", "Best-of-run gaits at other physics steps",
+                              "substeps.csv", "--substeps", "40,20", "--device", "cpu")
+    assert "ratio to 40" in text
     for row in rows:
         assert row["substeps"] == "20" and 0.0 <= float(row["self_contact_share"]) <= 1.0
         # at the run's own step the gait scores what the run recorded, bit for bit
