@@ -80,6 +80,13 @@ class EvolveConfig(BaseModel):
         description="draw the replicas' perturbations anew each generation (seeded by the "
         "generation number) instead of once, so that evolution cannot fit them; every "
         "generation then re-evaluates the whole population (needs gp.cache_fitness false)")
+    fitness_self_contact_max: float = Field(
+        1.0, ge=0, le=1,
+        description="largest share of a trial's control steps at which the snake may touch "
+        "itself (two segments three or more apart; snakewarp.fitness.self_contact_share); a "
+        "trial above it scores 0. 1, the paper's, allows any: evolution then finds gaits that "
+        "press segments against each other, whose fitness is mostly this engine's self-contact "
+        "friction (physics README, \"Self-contact friction creeps at the default step\")")
     seed: int = Field(0, ge=0, description="seed of the run's numpy Generator")
     device: str = Field("cpu", description="Warp device: cpu, cuda:N, or cuda:N+cpu (the GPU "
                         "and the host's cores together, see snakewarp.physics.simulate)")

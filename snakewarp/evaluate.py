@@ -10,7 +10,7 @@ import numpy as np
 
 from snakewarp.controller import angle_table
 from snakewarp.damage import evenly_spread
-from snakewarp.fitness import fitness
+from snakewarp.fitness import fitness, self_contact_share
 from snakewarp.physics import Rollout, simulate
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
@@ -64,7 +64,7 @@ class SnakeEvaluator:
     def __init__(self, snake: SnakeConfig, scene: str | Scene = "flat", scene_seed: int = 0,
                  fitness_kind: str = "any", damage: int = 0, device: str = "cpu",
                  replicas: int = 1, noise_rad: float = 1e-3, resample: bool = False,
-                 audit: bool = False):
+                 audit: bool = False, self_contact_max: float = 1.0):
         self.snake = snake
         self.scene = scene if isinstance(scene, Scene) else Scene.by_name(scene, snake, scene_seed)
         self.fitness_kind = fitness_kind
@@ -77,6 +77,9 @@ class SnakeEvaluator:
         self.resample = resample
         #: diagnostics at every substep (``simulate(..., audit=True)``) instead of the samples
         self.audit = audit
+        #: a trial that touches itself at more than this share of its control steps scores 0
+        #: (``EvolveConfig.fitness_self_contact_max``; 1: any may)
+        self.self_contact_max = self_contact_max
         #: trials scored 0 because the simulation became implausible (see ``plausible``)
         self.implausible = 0
         #: trials simulated by ``fitness_of_trials``: those it had not simulated before
@@ -92,14 +95,18 @@ class SnakeEvaluator:
         if cfg.scene_boxes:  # a custom scene
             scene = cfg.custom_scene()
         return cls(cfg.snake, scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device,
-                   cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample)
+                   cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample,
+                   self_contact_max=cfg.fitness_self_contact_max)
 
     def rollout(self, phenotypes: Sequence[str], record: str = "com") -> Rollout:
         """Simulate the trial of every phenotype; see ``snakewarp.simulate``."""
         return self._simulate(angle_table(phenotypes, self.snake), record)
 
     def _simulate(self, angles: np.ndarray, record: str = "com") -> Rollout:
-        """One launch of angle tables [trials, steps, joints, 2] in this evaluator's setting."""
+        """One launch of angle tables [trials, steps, joints, 2] in this evaluator's setting
+        (the segments recorded too where the fitness needs them)."""
+        if self.self_contact_max < 1.0:
+            record = "segments"
         return simulate(angles, snake=self.snake, scene=self.scene, device=self.device,
                         record=record, dead_joints=self.dead_joints, audit=self.audit)
 
@@ -173,6 +180,10 @@ class SnakeEvaluator:
         return fit
 
     def _outcome(self, roll: Rollout) -> tuple[np.ndarray, np.ndarray]:
-        """(fitness float64 [pop], 0 where implausible; plausible bool [pop]) of ``roll``."""
+        """(fitness float64 [pop], 0 where implausible or touching itself more than
+        ``self_contact_max`` allows; plausible bool [pop]) of ``roll``."""
         ok = plausible(roll)
-        return np.where(ok, fitness(roll.com, self.snake, self.fitness_kind), 0.0), ok
+        score = ok.copy()
+        if self.self_contact_max < 1.0:
+            score &= self_contact_share(roll.segments, self.snake.radius_m) <= self.self_contact_max
+        return np.where(score, fitness(roll.com, self.snake, self.fitness_kind), 0.0), ok

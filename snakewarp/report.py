@@ -934,8 +934,10 @@ def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Seque
     doc.h(2, "Best-of-run gaits at other physics steps")
     finest = counts[-1]
     doc.p(f"Each finished run's best-of-run gait simulated again with {', '.join(map(str, counts))}"
-          " physics substeps per control step (the same trial, scene, damage and, for a run that "
-          "scored perturbed replicas, their mean over generation 0's perturbations). A fitness "
+          " physics substeps per control step (the same trial, scene, damage and fitness rule: "
+          "for a run that scored perturbed replicas, their mean over generation 0's "
+          "perturbations; for one that bounded how much a snake may touch itself, 0 where the "
+          "gait touches itself more at that step). A fitness "
           "that falls as the step is refined was made by the step (physics README, \"Self-contact "
           "friction creeps at the default step\"), most often in gaits that touch themselves "
           "(self contacts: the share of the run's own trial, unperturbed, at which two segments "

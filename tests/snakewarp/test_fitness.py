@@ -162,3 +162,23 @@ def test_reference_gaits_never_touch_themselves_and_the_upright_arc_does():
                     + [joint_angles("(- segment_id time) ; 3.1416", s)])
     share = self_contact_share(simulate(tabs, s, record="segments").segments, s.radius_m)
     assert np.all(share[:-1] == 0.0) and share[-1] > 0.2, share
+
+
+def test_trials_that_touch_themselves_too_much_score_zero():
+    """EvolveConfig.fitness_self_contact_max: a trial whose snake touches itself at more than
+    that share of its control steps scores 0, the others as before (no reference gait touches
+    itself; the upright arc leans its head on segment 7 at 88 % of them)."""
+    from snakewarp import gaits
+    from snakewarp.config import EvolveConfig
+    from snakewarp.controller import joint_angles
+    from snakewarp.evaluate import SnakeEvaluator
+
+    s = SnakeConfig()
+    tabs = np.stack([gaits.sidewinding(s), joint_angles("(- segment_id time) ; 3.1416", s)])
+    free = SnakeEvaluator(s).fitness_of_trials(tabs)
+    assert free.min() > 5.0
+    for bound, arc in ((0.0, 0.0), (0.5, 0.0), (0.95, free[1]), (1.0, free[1])):
+        ev = SnakeEvaluator.from_config(EvolveConfig(fitness_self_contact_max=bound))
+        assert ev.fitness_of_trials(tabs).tolist() == [free[0], arc], bound
+    with pytest.raises(ValueError, match="fitness_self_contact_max"):
+        EvolveConfig(fitness_self_contact_max=1.5)
