@@ -920,10 +920,11 @@ def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Seque
     gaits = list(_best_of_runs(analyses))
     fits = np.zeros((len(gaits), len(counts)))
     touch = np.zeros(len(gaits))  # share of the run's own trial in self contact
-    # the gaits of one setting (most experiments have one) in one launch per count
+    # the gaits of one trial setting (the runs of most experiments share one: they differ in
+    # seed and GP variant) in one launch per count
     groups: dict[str, list[int]] = {}
     for k, (_, g) in enumerate(gaits):
-        groups.setdefault(g.cfg.model_dump_json(exclude={"snake": {"substeps"}}), []).append(k)
+        groups.setdefault(g.cfg.model_dump_json(exclude={"seed", "gp"}), []).append(k)
     for members in groups.values():
         cfg = merge(gaits[members[0]][1].cfg, {"device": device} if device else {})
         phens = [lpcsg.phenotype(gaits[k][1].tree) for k in members]

@@ -184,11 +184,20 @@ def test_report_runs_the_best_gaits_in_mujoco(fig5, tmp_path):
         assert float(row["ratio"]) == pytest.approx(ratio)
 
 
-def test_report_runs_the_best_gaits_at_other_substeps(fig5, tmp_path):
+def test_report_runs_the_best_gaits_at_other_substeps(fig5, tmp_path, monkeypatch):
+    from snakewarp import evaluate
+
+    launches = []
+    simulate = evaluate.simulate
+    monkeypatch.setattr(evaluate, "simulate",
+                        lambda angles, **kw: launches.append(len(angles)) or simulate(angles, **kw))
     out, _ = fig5
     text, rows = _report_rows(out, tmp_path / "rep", "Best-of-run gaits at other physics steps",
                               "substeps.csv", "--substeps", "40,20", "--device", "cpu")
     assert "ratio to 40" in text
+    # the four runs (two seeds, two variants) share one trial setting: one launch of all four
+    # gaits for their self contacts, then one per substep count (of their distinct tables)
+    assert len(launches) == 3 and launches[0] == 4, launches
     for row in rows:
         assert row["substeps"] == "20" and 0.0 <= float(row["self_contact_share"]) <= 1.0
         # at the run's own step the gait scores what the run recorded, bit for bit
