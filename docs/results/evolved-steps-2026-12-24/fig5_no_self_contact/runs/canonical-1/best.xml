@@ -1,0 +1,1 @@
+<GP nt="GP" alt="0"><STM nt="STM" alt="2"><VAR nt="VAR" alt="0">time</VAR></STM> ; <STM nt="STM" alt="1"><STM2 nt="STM2" alt="0">(<OP2 nt="OP2" alt="2">*</OP2> <STM nt="STM" alt="3"><CONST_x10 nt="CONST_x10" alt="4">0.4</CONST_x10></STM> <STM nt="STM" alt="2"><VAR nt="VAR" alt="1">segment_id</VAR></STM>)</STM2></STM></GP>

@@ -1,0 +1,1 @@
+<GP nt="GP" alt="0"><STM nt="STM" alt="1"><STM2 nt="STM2" alt="0">(<OP2 nt="OP2" alt="3">/</OP2> <STM nt="STM" alt="2"><VAR nt="VAR" alt="1">segment_id</VAR></STM> <STM nt="STM" alt="4"><CONST_PI nt="CONST_PI" alt="1">1.5708</CONST_PI></STM>)</STM2></STM> ; <STM nt="STM" alt="2"><VAR nt="VAR" alt="0">time</VAR></STM></GP>
