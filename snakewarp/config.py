@@ -86,7 +86,9 @@ class EvolveConfig(BaseModel):
         "itself (two segments three or more apart; snakewarp.fitness.self_contact_share); a "
         "trial above it scores 0. 1, the paper's, allows any: evolution then finds gaits that "
         "press segments against each other, whose fitness is mostly this engine's self-contact "
-        "friction (physics README, \"Self-contact friction creeps at the default step\")")
+        "friction (physics README, \"Self-contact friction creeps at the default step\"); with "
+        "0, Fig. 5's gaits run at 2.16x MuJoCo's speed at 20 substeps and 0.99x at 320: the "
+        "step's share is left")
     seed: int = Field(0, ge=0, description="seed of the run's numpy Generator")
     device: str = Field("cpu", description="Warp device: cpu, cuda:N, or cuda:N+cpu (the GPU "
                         "and the host's cores together, see snakewarp.physics.simulate)")
