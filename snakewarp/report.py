@@ -920,13 +920,15 @@ def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Seque
     gaits = list(_best_of_runs(analyses))
     fits = np.zeros((len(gaits), len(counts)))
     touch = np.zeros(len(gaits))  # share of the run's own trial in self contact
-    # the gaits of one trial setting (the runs of most experiments share one: they differ in
-    # seed and GP variant) in one launch per count
+    # the gaits of one trial setting, on the device they run on here (the runs of most
+    # experiments share one: they differ in seed, GP variant and, dealt over devices, device)
+    # in one launch per count
+    settings = [merge(g.cfg, {"device": device} if device else {}) for _, g in gaits]
     groups: dict[str, list[int]] = {}
-    for k, (_, g) in enumerate(gaits):
-        groups.setdefault(g.cfg.model_dump_json(exclude={"seed", "gp"}), []).append(k)
+    for k, cfg in enumerate(settings):
+        groups.setdefault(cfg.model_dump_json(exclude={"seed", "gp"}), []).append(k)
     for members in groups.values():
-        cfg = merge(gaits[members[0]][1].cfg, {"device": device} if device else {})
+        cfg = settings[members[0]]
         phens = [lpcsg.phenotype(gaits[k][1].tree) for k in members]
         roll = SnakeEvaluator.from_config(cfg).rollout(phens, record="segments")
         touch[members] = self_contact_share(roll.segments, cfg.snake.radius_m)
