@@ -28,7 +28,7 @@
 #   bash bench/device_run.sh gp        # what GP's populations cost: Fig. 5 on the default build,
 #                                      # throughput on random genotypes' tables (~3 min)
 #   bash bench/device_run.sh record    # gp, then throughput on the default tables, then check
-#                                      # without compiling first (~8 min; a session's record)
+#                                      # without compiling first (~5 min; a session's record)
 #   bash bench/device_run.sh options   # CUDA builds (register caps, spills in shared memory, 2
 #                                      # lanes) at 200, 2,000, 20,000 snakes: time, same results
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
@@ -136,6 +136,11 @@ check() {  # what a kernel change must not break on the GPU
   step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
   step lanes python3 bench/lanes.py --pops 200 1056 --lanes 1 4 8 16
 }
+gp() {  # what GP's populations cost: Fig. 5 on the default build, random genotypes' tables
+  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline
+  step throughput_genotypes python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+    --mujoco-max-pop 0 --tables genotypes
+}
 beside_mujoco_warp() {
   step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 \
     --mujoco-max-pop 2000
@@ -157,14 +162,10 @@ case "${1:-all}" in
       --precise
     step cpu_vs_cuda_fast python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000 \
       --fast-math ;;
-  gp) step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline
-    step throughput_genotypes python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
-      --mujoco-max-pop 0 --tables genotypes ;;
-  record) step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline
+  gp) gp ;;
+  record) gp
     step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
       --mujoco-max-pop 0
-    step throughput_genotypes python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
-      --mujoco-max-pop 0 --tables genotypes
     check ;;
   options) step cuda_options python3 bench/cuda_options.py --pops 200 2000 20000 --steps 30 \
     --variants precise shared reg168 lanes2 lanes2_reg200 ;;
