@@ -137,9 +137,18 @@ check() {  # what a kernel change must not break on the GPU
   step lanes python3 bench/lanes.py --pops 200 1056 --lanes 1 4 8 16
 }
 gp() {  # what GP's populations cost: Fig. 5 on the default build, random genotypes' tables
-  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline
+  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline \
+    --out /tmp/fig5-gpu
+  tar -C /tmp -cJf "$OUT/fig5-gpu.tar.xz" --exclude=generations fig5-gpu
   step throughput_genotypes python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
     --mujoco-max-pop 0 --tables genotypes
+}
+ensemble() {  # Fig. 5 scored as the mean of 4 perturbed trials, drawn anew each generation
+  step experiment_ensemble python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline \
+    --set fitness_replicas=4 --set fitness_resample=true --set gp.cache_fitness=false \
+    --out /tmp/fig5-ensemble
+  tar -C /tmp -cJf "$OUT/fig5-ensemble.tar.xz" --exclude=generations fig5-ensemble
+  step lanes_2000 python3 bench/lanes.py --pops 2000 --lanes 2 4 8 16
 }
 beside_mujoco_warp() {
   step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 \
@@ -163,6 +172,7 @@ case "${1:-all}" in
     step cpu_vs_cuda_fast python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000 \
       --fast-math ;;
   gp) gp ;;
+  ensemble) ensemble ;;
   record) gp
     step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
       --mujoco-max-pop 0

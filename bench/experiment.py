@@ -2,6 +2,7 @@
 with every run's population evaluated in one launch per generation, and report the effort ratio.
 
     python bench/experiment.py [--device cuda:0 | --devices cuda:0,cuda:1] [--runs 10]
+        [--set fitness_replicas=4 --set fitness_resample=true --set gp.cache_fitness=false]
 
 Baseline measured in the same run: the first generation of all runs simulated one launch per
 run (what running the runs one after the other would cost), against the one batched launch.
@@ -25,7 +26,7 @@ import lpcsg  # noqa: E402
 from bench.block_dim import warm_up  # noqa: E402
 from bench.throughput import add_precise_option  # noqa: E402
 from lpcsg import stats  # noqa: E402
-from snakewarp.config import EvolveConfig, merge  # noqa: E402
+from snakewarp.config import EvolveConfig, merge, parse_sets  # noqa: E402
 from snakewarp.evaluate import SnakeEvaluator  # noqa: E402
 from snakewarp.experiment import host_processes, plan_experiment, run_local, spread  # noqa: E402
 from snakewarp.rundir import read_json  # noqa: E402
@@ -63,11 +64,15 @@ def main(argv=None) -> int:
                     help="host processes for the runs' GP work (default: run_local's)")
     ap.add_argument("--no-baseline", action="store_true",
                     help="skip the one-launch-per-run baseline of generation 0")
+    ap.add_argument("--set", action="append", metavar="FIELD=VALUE", dest="sets",
+                    help="any EvolveConfig field by its dotted path, the value read as YAML "
+                    "(repeatable; as snakewarp experiment --set)")
     args = ap.parse_args(argv)
     devices = args.devices.split(",") if args.devices else [args.device]
     cfg = merge(EvolveConfig(), {"device": devices[0], "gp.population_size": args.population,
                                  "gp.max_generations": args.generations,
-                                 "snake.n_steps": args.steps, "snake.fast_math": not args.precise})
+                                 "snake.n_steps": args.steps, "snake.fast_math": not args.precise,
+                                 **parse_sets(args.sets)})
     grammar_text = (ROOT / "grammars" / "snake.bnf").read_text()
     grammar = lpcsg.Grammar.from_text(grammar_text)
 
