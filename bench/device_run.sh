@@ -144,11 +144,10 @@ gp() {  # what GP's populations cost: Fig. 5 on the default build, random genoty
     --mujoco-max-pop 0 --tables genotypes
 }
 ensemble() {  # Fig. 5 scored as the mean of 4 perturbed trials, drawn anew each generation
-  step experiment_ensemble python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline \
+  step experiment_ensemble timeout 500 python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline \
     --set fitness_replicas=4 --set fitness_resample=true --set gp.cache_fitness=false \
     --out /tmp/fig5-ensemble
   tar -C /tmp -cJf "$OUT/fig5-ensemble.tar.xz" --exclude=generations fig5-ensemble
-  step lanes_2000 python3 bench/lanes.py --pops 2000 --lanes 2 4 8 16
 }
 beside_mujoco_warp() {
   step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 \
@@ -173,6 +172,7 @@ case "${1:-all}" in
       --fast-math ;;
   gp) gp ;;
   ensemble) ensemble ;;
+  gp+lanes) gp; step lanes_2000 python3 bench/lanes.py --pops 2000 --lanes 2 4 8 16 ;;
   record) gp
     step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
       --mujoco-max-pop 0
