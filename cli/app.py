@@ -349,6 +349,10 @@ def report_cmd(
     out: Optional[Path] = typer.Option(None, help="output folder (EXP_DIR/report)"),
     mujoco: bool = typer.Option(False, help="also run every best-of-run gait in MuJoCo (needs "
                                             "the mujoco extra) and tabulate its fitness there"),
+    mujoco_copies: int = typer.Option(
+        1, min=1, max=64, help="also compare N-copy ensembles in both engines (implies --mujoco; "
+                               "the table perturbed by the run's fitness noise; N trials a gait "
+                               "in each, ~3 s each in MuJoCo)"),
     substeps: Optional[str] = typer.Option(
         None, help="also run every best-of-run gait at these physics substeps per control step "
                    "(comma-separated, e.g. 80,320) and tabulate its fitness there"),
@@ -363,7 +367,9 @@ def report_cmd(
             from snakewarp.physics import check_device
 
             check_device(device)
-        path = write_report(exp_dir, out, fmt, mujoco=mujoco, substeps=counts, device=device)
+        path = write_report(exp_dir, out, fmt, mujoco=mujoco or mujoco_copies > 1,
+                            mujoco_copies=mujoco_copies,
+                            substeps=counts, device=device)
         typer.echo(f"report written to {path}")
     except (*_user_errors(), ImportError) as e:
         _fail(str(e))

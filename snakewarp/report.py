@@ -751,6 +751,7 @@ def write_report(
     n_boot: int = 2000,
     seed: int = 0,
     mujoco: bool = False,
+    mujoco_copies: int = 1,
     substeps: Sequence[int] = (),
     device: str | None = None,
 ) -> Path:
@@ -759,7 +760,10 @@ def write_report(
     ``fmt``: "md" (Markdown beside ``figures/``) or "html" (one file with images embedded).
     ``n_boot`` bootstrap resamples drawn with ``numpy.random.default_rng(seed)``. ``mujoco``:
     also run every best-of-run gait in MuJoCo (``snakewarp.mujoco_twin``, the ``mujoco`` extra)
-    and tabulate its fitness there beside the run's (``csv/mujoco.csv``). ``substeps``: also
+    and tabulate its fitness there beside the run's (``csv/mujoco.csv``); with ``mujoco_copies``
+    > 1 also both engines' mean over that many copies of each gait's table, all but the first
+    perturbed by the run's ``fitness_noise_rad`` (the same perturbations in both; on ``device``
+    here). ``substeps``: also
     run every best-of-run gait at each of these physics substep counts (finer steps than the
     run's tell which fitness the step itself made) and tabulate it (``csv/substeps.csv``), on
     ``device`` (default: the device each run used).
@@ -778,7 +782,8 @@ def write_report(
         _condition_section(doc, cs, rows, out)
     csvs = _write_csvs(out / "csv", analyses, rows_by_cond)
     if mujoco:
-        csvs.append(_mujoco_section(doc, analyses, out / "csv" / "mujoco.csv"))
+        csvs.append(_mujoco_section(doc, analyses, out / "csv" / "mujoco.csv", mujoco_copies,
+                                    device))
     if substeps:
         csvs.append(_substeps_section(doc, analyses, substeps, device,
                                       out / "csv" / "substeps.csv"))
@@ -879,11 +884,17 @@ def _condition_section(doc: _Doc, cs: ConditionStats, rows: list[Comparison], ou
         doc.images(paths, captions)
 
 
-def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path) -> Path:
-    """Every finished run's best-of-run gait in MuJoCo beside the fitness the run recorded."""
+def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path, copies: int = 1,
+                    device: str | None = None) -> Path:
+    """Every finished run's best-of-run gait in MuJoCo beside the fitness the run recorded;
+    with ``copies`` > 1 also as ensembles of that many perturbed copies in both engines."""
     import lpcsg
+    from snakewarp.config import merge
+    from snakewarp.evaluate import SnakeEvaluator
     from snakewarp.mujoco_twin import CHECK_TIMESTEP_S, evaluate_in_mujoco
 
+    if copies < 1:
+        raise ValueError(f"report: mujoco copies must be at least 1, got {copies}")
     doc.h(2, "Best-of-run gaits in MuJoCo")
     doc.p(f"Each finished run's best-of-run gait, its angle table run in MuJoCo (the same robot, "
           f"scene and damage; {1e3 * CHECK_TIMESTEP_S:g} ms step; `snakewarp.mujoco_twin`); a run "
@@ -891,18 +902,42 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path) -> Pa
           "perturbations (generation 0's where the run drew new ones). A "
           "ratio far above 1 means the gait uses something this engine rewards and MuJoCo does "
           "not (physics README, \"Evolved gaits\").")
+    if copies > 1:
+        doc.p(f"As ensembles: the mean fitness of {copies} copies of each gait's table, all but "
+              "the first perturbed by the run's fitness noise (Gaussian, the same perturbations "
+              "in both engines), in this engine and in MuJoCo. A gait evolved on one trial is "
+              "often chaotic: its exact table's fitness is one draw, which selection picked "
+              "for being high; the ensembles compare what both engines make of its "
+              "neighbourhood (physics README, \"Ensembles\").")
     rows, csv_rows = [], []
     for label, g in _best_of_runs(analyses):
-        mj = evaluate_in_mujoco([lpcsg.phenotype(g.tree)], g.cfg, ensemble=True)
+        phen = [lpcsg.phenotype(g.tree)]
+        mj = evaluate_in_mujoco(phen, g.cfg, ensemble=True)
         here = float(g.recorded_fitness)
         there = float(mj.get("ensemble_fitness", mj["fitness"])[0])
-        ratio = here / there if there > 0 else math.inf
-        rows.append([label, f"{here:.2f}", f"{there:.2f}", f"{ratio:.2f}"])
-        csv_rows.append([label, here, there, ratio, float(mj["heading_deg"][0])])
-    doc.table(["run", "fitness (run)", "fitness in MuJoCo", "ratio"], rows)
+        row = [here, there, _ratio(here, there)]
+        if copies > 1:
+            ens = merge(g.cfg, {"fitness_replicas": copies, "fitness_resample": False,
+                                **({"device": device} if device else {})})
+            here_e = float(SnakeEvaluator.from_config(ens)(phen)[0])
+            there_e = float(evaluate_in_mujoco(phen, ens, ensemble=True)["ensemble_fitness"][0])
+            row += [here_e, there_e, _ratio(here_e, there_e)]
+        rows.append([label, *(f"{x:.2f}" for x in row)])
+        csv_rows.append([label, *row, float(mj["heading_deg"][0])])
+    ens_cols = [f"ensemble of {copies}", "ensemble in MuJoCo", "ensemble ratio"] \
+        if copies > 1 else []
+    doc.table(["run", "fitness (run)", "fitness in MuJoCo", "ratio", *ens_cols], rows)
     _median_ratio(doc, [row[3] for row in csv_rows], "")
-    return _write_csv(path, ["run", "fitness", "mujoco_fitness", "ratio", "mujoco_heading_deg"],
-                      csv_rows)
+    if copies > 1:
+        _median_ratio(doc, [row[6] for row in csv_rows], f" of the {copies}-copy ensembles")
+    ens_csv = ["ensemble_fitness", "mujoco_ensemble_fitness", "ensemble_ratio"] \
+        if copies > 1 else []
+    return _write_csv(path, ["run", "fitness", "mujoco_fitness", "ratio", *ens_csv,
+                             "mujoco_heading_deg"], csv_rows)
+
+
+def _ratio(here: float, there: float) -> float:
+    return here / there if there > 0 else math.inf
 
 
 def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Sequence[int],
@@ -949,7 +984,7 @@ def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Seque
     rows, csv_rows = [], []
     for (label, g), f, t in zip(gaits, fits, touch):
         here = float(g.recorded_fitness)
-        ratio = here / f[-1] if f[-1] > 0 else math.inf
+        ratio = _ratio(here, f[-1])
         rows.append([label, f"{here:.2f} ({g.cfg.snake.substeps})", f"{100 * t:.0f} %",
                      *(f"{x:.2f}" for x in f), f"{ratio:.2f}"])
         csv_rows.append([label, g.cfg.snake.substeps, here, float(t), *f.tolist(), ratio])

@@ -184,6 +184,20 @@ def test_report_runs_the_best_gaits_in_mujoco(fig5, tmp_path):
         assert float(row["ratio"]) == pytest.approx(ratio)
 
 
+def test_report_compares_ensembles_of_the_best_gaits_with_mujoco(fig5, tmp_path):
+    pytest.importorskip("mujoco")
+    out, _ = fig5
+    text, rows = _report_rows(out, tmp_path / "rep", "Best-of-run gaits in MuJoCo", "mujoco.csv",
+                              "--mujoco-copies", "2")  # implies --mujoco
+    assert "of the 2-copy ensembles" in text
+    for row in rows:
+        ens, mj_ens = float(row["ensemble_fitness"]), float(row["mujoco_ensemble_fitness"])
+        assert float(row["ensemble_ratio"]) == pytest.approx(ens / mj_ens)
+    # the second copy is perturbed, so an ensemble is not its exact table's trial
+    assert any(float(r["mujoco_ensemble_fitness"]) != float(r["mujoco_fitness"]) for r in rows)
+    assert any(float(r["ensemble_fitness"]) != float(r["fitness"]) for r in rows)
+
+
 def test_report_runs_the_best_gaits_at_other_substeps(fig5, tmp_path, monkeypatch):
     from snakewarp import evaluate
 
