@@ -144,10 +144,17 @@ gp() {  # what GP's populations cost: Fig. 5 on the default build, random genoty
     --mujoco-max-pop 0 --tables genotypes
 }
 ensemble() {  # Fig. 5 scored as the mean of 4 perturbed trials, drawn anew each generation
-  step experiment_ensemble timeout 500 python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline \
-    --set fitness_replicas=4 --set fitness_resample=true --set gp.cache_fitness=false \
-    --out /tmp/fig5-ensemble
-  tar -C /tmp -cJf "$OUT/fig5-ensemble.tar.xz" --exclude=generations fig5-ensemble
+  local name=fig5-ensemble${SEED:+-seed$SEED}
+  step experiment_ensemble timeout 500 python3 bench/experiment.py --device cuda:0 --runs 10 \
+    --no-baseline --set fitness_replicas=4 --set fitness_resample=true \
+    --set gp.cache_fitness=false --set seed="${SEED:-0}" --out "/tmp/$name"
+  tar -C /tmp -cJf "$OUT/$name.tar.xz" --exclude=generations "$name"
+}
+single() {  # Fig. 5 as the paper scores it (one trial a genotype), runs kept
+  local name=fig5-gpu${SEED:+-seed$SEED}
+  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline \
+    --set seed="${SEED:-0}" --out "/tmp/$name"
+  tar -C /tmp -cJf "$OUT/$name.tar.xz" --exclude=generations "$name"
 }
 beside_mujoco_warp() {
   step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 \
@@ -172,6 +179,7 @@ case "${1:-all}" in
       --fast-math ;;
   gp) gp ;;
   ensemble) ensemble ;;
+  pair) single; ensemble ;;  # both Fig. 5 scorings from seed SEED (default 0), ~5 min
   gp+lanes) gp; step lanes_2000 python3 bench/lanes.py --pops 2000 --lanes 2 4 8 16 ;;
   record) gp
     step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
