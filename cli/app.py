@@ -356,7 +356,8 @@ def report_cmd(
     substeps: Optional[str] = typer.Option(
         None, help="also run every best-of-run gait at these physics substeps per control step "
                    "(comma-separated, e.g. 80,320) and tabulate its fitness there"),
-    device: Optional[str] = typer.Option(None, help="device of those re-runs (each run's own)"),
+    device: Optional[str] = typer.Option(None, help="device of those re-runs (each run's own, "
+                                                    "or cpu where this machine lacks it)"),
 ) -> None:
     """Write the experiment's report: the paper's panels, a table beside the paper's values, CSV."""
     from snakewarp.report import write_report

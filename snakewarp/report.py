@@ -766,7 +766,7 @@ def write_report(
     here). ``substeps``: also
     run every best-of-run gait at each of these physics substep counts (finer steps than the
     run's tell which fitness the step itself made) and tabulate it (``csv/substeps.csv``), on
-    ``device`` (default: the device each run used).
+    ``device`` (default: the device each run used, or the CPU where this machine lacks it).
     """
     if fmt not in ("md", "html"):
         raise ValueError(f"unknown report format {fmt!r}; valid: md, html")
@@ -917,8 +917,8 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path, copie
         there = float(mj.get("ensemble_fitness", mj["fitness"])[0])
         row = [here, there, _ratio(here, there)]
         if copies > 1:
-            ens = merge(g.cfg, {"fitness_replicas": copies, "fitness_resample": False,
-                                **({"device": device} if device else {})})
+            ens = merge(_rerun_config(g.cfg, device),
+                        {"fitness_replicas": copies, "fitness_resample": False})
             here_e = float(SnakeEvaluator.from_config(ens)(phen)[0])
             there_e = float(evaluate_in_mujoco(phen, ens, ensemble=True)["ensemble_fitness"][0])
             row += [here_e, there_e, _ratio(here_e, there_e)]
@@ -934,6 +934,22 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path, copie
         if copies > 1 else []
     return _write_csv(path, ["run", "fitness", "mujoco_fitness", "ratio", *ens_csv,
                              "mujoco_heading_deg"], csv_rows)
+
+
+def _rerun_config(cfg, device: str | None):
+    """A run's config for re-running its gaits here: on ``device`` if given, else on the run's
+    own device, or the CPU where this machine lacks it (a run evolved on a GPU, reported
+    without one)."""
+    from snakewarp.config import merge
+    from snakewarp.physics import check_device
+
+    if device is None:
+        try:
+            check_device(cfg.device)
+            return cfg
+        except ValueError:
+            device = "cpu"
+    return merge(cfg, {"device": device})
 
 
 def _ratio(here: float, there: float) -> float:
@@ -958,7 +974,7 @@ def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Seque
     # the gaits of one trial setting, on the device they run on here (the runs of most
     # experiments share one: they differ in seed, GP variant and, dealt over devices, device)
     # in one launch per count
-    settings = [merge(g.cfg, {"device": device} if device else {}) for _, g in gaits]
+    settings = [_rerun_config(g.cfg, device) for _, g in gaits]
     groups: dict[str, list[int]] = {}
     for k, cfg in enumerate(settings):
         groups.setdefault(cfg.model_dump_json(exclude={"seed", "gp"}), []).append(k)

@@ -198,6 +198,19 @@ def test_report_compares_ensembles_of_the_best_gaits_with_mujoco(fig5, tmp_path)
     assert any(float(r["ensemble_fitness"]) != float(r["fitness"]) for r in rows)
 
 
+def test_report_reruns_gaits_of_a_device_this_machine_lacks_on_the_cpu(fig5, tmp_path):
+    import shutil
+
+    out = tmp_path / "gpu-experiment"
+    shutil.copytree(fig5[0], out, ignore=shutil.ignore_patterns("report"))
+    for cfg_file in out.glob("runs/*/config.json"):  # as if evolved on a GPU this one lacks
+        cfg = json.loads(cfg_file.read_text())
+        cfg_file.write_text(json.dumps({**cfg, "device": "cuda:63"}))
+    _, rows = _report_rows(out, tmp_path / "rep", "Best-of-run gaits at other physics steps",
+                           "substeps.csv", "--substeps", "20")
+    assert all(float(r["fitness_20"]) >= 0 for r in rows)
+
+
 def test_report_runs_the_best_gaits_at_other_substeps(fig5, tmp_path, monkeypatch):
     from snakewarp import evaluate
 
