@@ -7,7 +7,7 @@ any subset, and unknown or invalid fields are rejected with the field's dotted p
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 import yaml
@@ -89,6 +89,14 @@ class EvolveConfig(BaseModel):
         "friction (physics README, \"Self-contact friction creeps at the default step\"); with "
         "0, Fig. 5's gaits run at 2.16x MuJoCo's speed at 20 substeps and 0.99x at 320: the "
         "step's share is left")
+    fitness_substeps: list[Annotated[int, Field(ge=1, le=1000)]] = Field(
+        default_factory=list, max_length=8,
+        description="other physics substep counts per control step at which every trial is "
+        "simulated too; the fitness is the mean over snake.substeps and these. Empty, the "
+        "paper's: the robot's own alone, at which evolution fits that one step's particular "
+        "dynamics: Fig. 5's gaits as 8-copy ensembles run at 1.22x MuJoCo's fitness at the 20 "
+        "substeps they were evolved at and 0.92-1.08x at 10, 40, 80 and 160 (physics README, "
+        "\"A whole Fig. 5 as ensembles\")")
     seed: int = Field(0, ge=0, description="seed of the run's numpy Generator")
     device: str = Field("cpu", description="Warp device: cpu, cuda:N, or cuda:N+cpu (the GPU "
                         "and the host's cores together, see snakewarp.physics.simulate)")

@@ -64,8 +64,13 @@ class SnakeEvaluator:
     def __init__(self, snake: SnakeConfig, scene: str | Scene = "flat", scene_seed: int = 0,
                  fitness_kind: str = "any", damage: int = 0, device: str = "cpu",
                  replicas: int = 1, noise_rad: float = 1e-3, resample: bool = False,
-                 audit: bool = False, self_contact_max: float = 1.0):
+                 audit: bool = False, self_contact_max: float = 1.0,
+                 substeps_also: Sequence[int] = ()):
         self.snake = snake
+        #: the physics substep counts every trial is simulated at, the robot's own first
+        #: (``EvolveConfig.fitness_substeps``); its fitness is the mean over them
+        self.substep_counts = (snake.substeps,
+                               *(int(n) for n in substeps_also if n != snake.substeps))
         self.scene = scene if isinstance(scene, Scene) else Scene.by_name(scene, snake, scene_seed)
         self.fitness_kind = fitness_kind
         self.dead_joints = evenly_spread(damage, snake.n_joints) if damage else ()
@@ -96,18 +101,23 @@ class SnakeEvaluator:
             scene = cfg.custom_scene()
         return cls(cfg.snake, scene, cfg.scene_seed, cfg.fitness, cfg.damage, cfg.device,
                    cfg.fitness_replicas, cfg.fitness_noise_rad, cfg.fitness_resample,
-                   self_contact_max=cfg.fitness_self_contact_max)
+                   self_contact_max=cfg.fitness_self_contact_max,
+                   substeps_also=cfg.fitness_substeps)
 
     def rollout(self, phenotypes: Sequence[str], record: str = "com") -> Rollout:
         """Simulate the trial of every phenotype; see ``snakewarp.simulate``."""
         return self._simulate(angle_table(phenotypes, self.snake), record)
 
-    def _simulate(self, angles: np.ndarray, record: str = "com") -> Rollout:
+    def _simulate(self, angles: np.ndarray, record: str = "com",
+                  substeps: int | None = None) -> Rollout:
         """One launch of angle tables [trials, steps, joints, 2] in this evaluator's setting
-        (the segments recorded too where the fitness needs them)."""
+        (the segments recorded too where the fitness needs them), at the robot's own physics
+        substeps or at ``substeps``."""
         if self.self_contact_max < 1.0:
             record = "segments"
-        return simulate(angles, snake=self.snake, scene=self.scene, device=self.device,
+        snake = self.snake if substeps in (None, self.snake.substeps) \
+            else self.snake.model_copy(update={"substeps": substeps})
+        return simulate(angles, snake=snake, scene=self.scene, device=self.device,
                         record=record, dead_joints=self.dead_joints, audit=self.audit)
 
     def perturbations(self, generation: int = 0) -> np.ndarray:
@@ -152,25 +162,31 @@ class SnakeEvaluator:
         ones clamp to one constant pose, and generations bring back tables of earlier ones)
         are simulated once. The same fitness as simulating every trial, since a snake's trial
         does not depend on the others in its launch; on a hybrid "cuda:N+cpu" device, where
-        which device takes a trial does, only the duplicates within one call are."""
+        which device takes a trial does, only the duplicates within one call are. With several
+        ``substep_counts`` each trial's fitness is the mean over them (one launch each)."""
         if len(trials) == 0:
             return np.zeros(0)
         memo = self._memo if "+" not in self.device else {}
-        keys = trial_keys(trials)
-        new: dict[bytes, int] = {}
-        for i, key in enumerate(keys):
-            if key not in memo:
-                new.setdefault(key, i)
-        if new:
-            fit, ok = self._outcome(
-                self._simulate(trials[np.fromiter(new.values(), np.int64, len(new))]))
-            memo.update(zip(new, zip(fit.tolist(), ok.tolist())))
-            self.simulated += len(new)
-        out = [memo[key] for key in keys]
-        self.implausible += sum(not good for _, good in out)
+        fit = np.zeros(len(trials))
+        for n in self.substep_counts:
+            # the robot's own count keeps the plain key, so a single count is as before
+            tag = b"" if n == self.snake.substeps else f"@{n}".encode()
+            keys = [key + tag for key in trial_keys(trials)]
+            new: dict[bytes, int] = {}
+            for i, key in enumerate(keys):
+                if key not in memo:
+                    new.setdefault(key, i)
+            if new:
+                f, ok = self._outcome(self._simulate(
+                    trials[np.fromiter(new.values(), np.int64, len(new))], substeps=n))
+                memo.update(zip(new, zip(f.tolist(), ok.tolist())))
+                self.simulated += len(new)
+            out = [memo[key] for key in keys]
+            self.implausible += sum(not good for _, good in out)
+            fit += np.array([f for f, _ in out], np.float64)
         while len(memo) > MEMO_TRIALS:
             del memo[next(iter(memo))]
-        fit = np.array([f for f, _ in out], np.float64)
+        fit /= len(self.substep_counts)
         return fit.reshape(-1, self.replicas).mean(axis=1)
 
     def score(self, roll: Rollout) -> np.ndarray:

@@ -905,7 +905,8 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path, copie
     if copies > 1:
         doc.p(f"As ensembles: the mean fitness of {copies} copies of each gait's table, all but "
               "the first perturbed by the run's fitness noise (Gaussian, the same perturbations "
-              "in both engines), in this engine and in MuJoCo. A gait evolved on one trial is "
+              "in both engines), in this engine (at the robot's own step) and in MuJoCo. A gait "
+              "evolved on one trial is "
               "often chaotic: its exact table's fitness is one draw, which selection picked "
               "for being high; the ensembles compare what both engines make of its "
               "neighbourhood (physics README, \"Ensembles\").")
@@ -918,7 +919,8 @@ def _mujoco_section(doc: _Doc, analyses: list[ConditionStats], path: Path, copie
         row = [here, there, _ratio(here, there)]
         if copies > 1:
             ens = merge(_rerun_config(g.cfg, device),
-                        {"fitness_replicas": copies, "fitness_resample": False})
+                        {"fitness_replicas": copies, "fitness_resample": False,
+                         "fitness_substeps": []})
             here_e = float(SnakeEvaluator.from_config(ens)(phen)[0])
             there_e = float(evaluate_in_mujoco(phen, ens, ensemble=True)["ensemble_fitness"][0])
             row += [here_e, there_e, _ratio(here_e, there_e)]
@@ -984,7 +986,8 @@ def _substeps_section(doc: _Doc, analyses: list[ConditionStats], substeps: Seque
         roll = SnakeEvaluator.from_config(cfg).rollout(phens, record="segments")
         touch[members] = self_contact_share(roll.segments, cfg.snake.radius_m)
         for c, n in enumerate(counts):
-            fits[members, c] = SnakeEvaluator.from_config(merge(cfg, {"snake.substeps": n}))(phens)
+            fits[members, c] = SnakeEvaluator.from_config(
+                merge(cfg, {"snake.substeps": n, "fitness_substeps": []}))(phens)
     doc.h(2, "Best-of-run gaits at other physics steps")
     finest = counts[-1]
     doc.p(f"Each finished run's best-of-run gait simulated again with {', '.join(map(str, counts))}"

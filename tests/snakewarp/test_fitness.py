@@ -61,6 +61,36 @@ def test_ensemble_fitness_is_the_mean_of_its_perturbed_trials():
     assert not np.allclose(each[:, 1], each[:, 0])  # the perturbation reaches the physics
 
 
+def test_fitness_over_several_physics_steps_is_the_mean_of_their_trials():
+    """fitness_substeps simulates every trial at the robot's own substeps and at each of them
+    too (one launch each, each remembered apart); the fitness is the mean, with replicas the
+    mean over both."""
+    from snakewarp.config import EvolveConfig, merge
+    from snakewarp.controller import angle_table
+    from snakewarp.evaluate import SnakeEvaluator
+    from snakewarp.physics import simulate
+
+    s = SnakeConfig(n_steps=20)
+    phen = ["(sin (+ (* time 6.0) segment_id)) ; (cos (+ (* time 6.0) segment_id))",
+            "(sin (* time 9.0)) ; 0.5"]
+    table = angle_table(phen, s)
+    at = {n: fitness(simulate(table, s.model_copy(update={"substeps": n})).com, s)
+          for n in (20, 7)}
+    assert not np.allclose(at[20], at[7])  # the step reaches the fitness
+    both = SnakeEvaluator(s, substeps_also=[7, 20])  # the robot's own count is not repeated
+    assert both.substep_counts == (20, 7)
+    assert np.allclose(both(phen), (at[20] + at[7]) / 2)
+    assert both.simulated == 4
+    assert np.allclose(both(phen), (at[20] + at[7]) / 2) and both.simulated == 4  # remembered
+    ens = SnakeEvaluator(s, replicas=2, noise_rad=0.02, substeps_also=[7])
+    noisy = table + ens.perturbations()[1]
+    each = [fitness(simulate(t, s.model_copy(update={"substeps": n})).com, s)
+            for t in (table, noisy) for n in (20, 7)]
+    assert np.allclose(ens(phen), np.mean(each, axis=0))
+    cfg = merge(EvolveConfig(), {"snake.n_steps": 20, "fitness_substeps": [7]})
+    assert np.allclose(SnakeEvaluator.from_config(cfg)(phen), (at[20] + at[7]) / 2)
+
+
 def test_genotypes_with_one_table_are_simulated_once_with_the_same_fitness():
     """fitness_of_trials simulates each distinct trial (byte for byte) once, in any call of
     the evaluator, and gives every trial its fitness: the same as simulating all of them."""

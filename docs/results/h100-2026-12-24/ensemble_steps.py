@@ -24,7 +24,7 @@ for exp, rep in zip(args[::2], args[1::2]):
     runs = sorted(p for p in (Path(exp) / "runs").iterdir() if (p / "done").exists())
     gts = [load_genotype(p) for p in runs]
     cfg = merge(gts[0].cfg, {"fitness_replicas": COPIES, "fitness_resample": False,
-                             "device": "cpu"})
+                             "fitness_substeps": [], "device": "cpu"})
     phens = [lpcsg.phenotype(g.tree) for g in gts]
     print(f"\n{exp}: {len(runs)} gaits, median ratio of {COPIES}-copy ensembles to MuJoCo's "
           f"(0.1 ms); mean ensemble fitness here / there")
