@@ -95,8 +95,9 @@ class EvolveConfig(BaseModel):
         "simulated too; the fitness is the mean over snake.substeps and these. Empty, the "
         "paper's: the robot's own alone, at which evolution fits that one step's particular "
         "dynamics: Fig. 5's gaits as 8-copy ensembles run at 1.22x MuJoCo's fitness at the 20 "
-        "substeps they were evolved at and 0.92-1.08x at 10, 40, 80 and 160 (physics README, "
-        "\"A whole Fig. 5 as ensembles\")")
+        "substeps they were evolved at and 0.92-1.08x at 10, 40, 80 and 160. Scored over 20 "
+        "and 30 they still run at 1.31x at 20, and 1.15-1.18x at 10 and 40: the fitted part "
+        "spreads, it does not go (physics README, \"A whole Fig. 5 as ensembles\")")
     seed: int = Field(0, ge=0, description="seed of the run's numpy Generator")
     device: str = Field("cpu", description="Warp device: cpu, cuda:N, or cuda:N+cpu (the GPU "
                         "and the host's cores together, see snakewarp.physics.simulate)")
