@@ -168,10 +168,11 @@ class SnakeEvaluator:
             return np.zeros(0)
         memo = self._memo if "+" not in self.device else {}
         fit = np.zeros(len(trials))
+        plain = trial_keys(trials)
         for n in self.substep_counts:
             # the robot's own count keeps the plain key, so a single count is as before
             tag = b"" if n == self.snake.substeps else f"@{n}".encode()
-            keys = [key + tag for key in trial_keys(trials)]
+            keys = [key + tag for key in plain]
             new: dict[bytes, int] = {}
             for i, key in enumerate(keys):
                 if key not in memo:
