@@ -180,6 +180,7 @@ case "${1:-all}" in
   gp) gp ;;
   ensemble) ensemble ;;
   pair) single; ensemble ;;  # both Fig. 5 scorings from seed SEED (default 0), ~5 min
+  single) single ;;  # Fig. 5 scored on one trial from seed SEED, runs kept (~2 min)
   gp+lanes) gp; step lanes_2000 python3 bench/lanes.py --pops 2000 --lanes 2 4 8 16 ;;
   record) gp
     step throughput python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
