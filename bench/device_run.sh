@@ -136,25 +136,26 @@ check() {  # what a kernel change must not break on the GPU
   step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
   step lanes python3 bench/lanes.py --pops 200 1056 --lanes 1 4 8 16
 }
-gp() {  # what GP's populations cost: Fig. 5 on the default build, random genotypes' tables
-  step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline \
-    --out /tmp/fig5-gpu
-  tar -C /tmp -cJf "$OUT/fig5-gpu.tar.xz" --exclude=generations fig5-gpu
-  step throughput_genotypes python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
-    --mujoco-max-pop 0 --tables genotypes
+keep() {  # keep NAME: /tmp/NAME (an experiment) back as $OUT/NAME.tar.xz, no per-generation files
+  tar -C /tmp -cJf "$OUT/$1.tar.xz" --exclude=generations "$1"
 }
 ensemble() {  # Fig. 5 scored as the mean of 4 perturbed trials, drawn anew each generation
   local name=fig5-ensemble${SEED:+-seed$SEED}
   step experiment_ensemble timeout 500 python3 bench/experiment.py --device cuda:0 --runs 10 \
     --no-baseline --set fitness_replicas=4 --set fitness_resample=true \
     --set gp.cache_fitness=false --set seed="${SEED:-0}" --out "/tmp/$name"
-  tar -C /tmp -cJf "$OUT/$name.tar.xz" --exclude=generations "$name"
+  keep "$name"
 }
 single() {  # Fig. 5 as the paper scores it (one trial a genotype), runs kept
   local name=fig5-gpu${SEED:+-seed$SEED}
   step experiment_gpu python3 bench/experiment.py --device cuda:0 --runs 10 --no-baseline \
     --set seed="${SEED:-0}" --out "/tmp/$name"
-  tar -C /tmp -cJf "$OUT/$name.tar.xz" --exclude=generations "$name"
+  keep "$name"
+}
+gp() {  # what GP's populations cost: Fig. 5 on the default build, random genotypes' tables
+  single
+  step throughput_genotypes python3 bench/throughput.py --devices cuda:0 --pops 200 2000 20000 \
+    --mujoco-max-pop 0 --tables genotypes
 }
 beside_mujoco_warp() {
   step throughput python3 bench/throughput.py --devices cuda:0 cuda:0+cpu --pops 200 2000 \
