@@ -178,9 +178,9 @@ class SnakeEvaluator:
                 if key not in memo:
                     new.setdefault(key, i)
             if new:
-                f, ok = self._outcome(self._simulate(
+                got, ok = self._outcome(self._simulate(
                     trials[np.fromiter(new.values(), np.int64, len(new))], substeps=n))
-                memo.update(zip(new, zip(f.tolist(), ok.tolist())))
+                memo.update(zip(new, zip(got.tolist(), ok.tolist())))
                 self.simulated += len(new)
             out = [memo[key] for key in keys]
             self.implausible += sum(not good for _, good in out)
