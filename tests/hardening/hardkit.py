@@ -634,14 +634,16 @@ def timed_reference(cmd: list[str], out: Path, cwd: Path = ROOT,
     return (total if first is None else first), total
 
 
-def kill_delays(startup_s: float, total_s: float, n_kills: int,
+def kill_delays(startup_s: float, total_s: float, n_kills: int, records: int,
                 p_startup: float = 0.2) -> Callable[[np.random.Generator], tuple[bool, float]]:
     """Random kill moments: with probability ``p_startup`` anywhere in the start-up (imports,
-    opening the run; seconds after launch), else a random time after the process first wrote
-    a record (seconds after that write), within a window sized so that ``n_kills`` kills use
-    about a quarter of the run's generations (so that all of them land before the end).
-    Returns draw(rng) -> (after_first_write, seconds)."""
-    window = max(total_s - startup_s, 0.05) / (1.5 * n_kills)
+    opening the run; seconds after launch), else a random number of generations after the
+    process first wrote a record (a float: whole generations counted in records, the fraction
+    timed), within a window sized from the reference's ``records`` so that ``n_kills`` kills
+    always land before the end: a launch advances at most the window plus 2 records
+    (:func:`kill_and_resume`), whatever the machine's load does to the generations' seconds.
+    Returns draw(rng) -> (after_first_write, seconds or generations)."""
+    window = max(records / n_kills - 3.0, 0.5)
 
     def draw(rng: np.random.Generator) -> tuple[bool, float]:
         if rng.random() < p_startup:
@@ -651,17 +653,25 @@ def kill_delays(startup_s: float, total_s: float, n_kills: int,
     return draw
 
 
-def _records_mtime(out: Path) -> int:
-    """Newest modification time (ns) of any stats.jsonl under ``out`` (0 if none)."""
+def records_written(out: Path) -> int:
+    """Generations recorded under ``out``: lines of every stats.jsonl (each is rewritten whole,
+    atomically, from its run's checkpoint)."""
     if not out.exists():
         return 0
-    return max((p.stat().st_mtime_ns for p in out.rglob("stats.jsonl")), default=0)
+    n = 0
+    for p in out.rglob("stats.jsonl"):
+        try:
+            n += p.read_bytes().count(b"\n")
+        except FileNotFoundError:  # pragma: no cover - replaced between listing and reading
+            pass
+    return n
 
 
 def kill_and_resume(first: list[str], again: list[str], out: Path, n_kills: int,
                     rng: np.random.Generator,
                     delay: Callable[[np.random.Generator], tuple[bool, float]],
-                    grammar: lpcsg.Grammar, fresh_if: Callable[[Path], bool] = lambda out: False,
+                    grammar: lpcsg.Grammar, gen_s: float,
+                    fresh_if: Callable[[Path], bool] = lambda out: False,
                     cwd: Path = ROOT, timeout_s: float = 600.0) -> KillLog:
     """Start ``first``, SIGKILL it at a moment drawn by ``delay`` (see :func:`kill_delays`),
     relaunch ``again`` (or ``first`` while ``fresh_if(out)``, e.g. killed before the run
@@ -673,17 +683,28 @@ def kill_and_resume(first: list[str], again: list[str], out: Path, n_kills: int,
     cmd = first
     while True:
         log.launches += 1
-        before = _records_mtime(out)
+        before = records_written(out)
         proc = subprocess.Popen(cmd, env=_env(cwd), cwd=cwd, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.PIPE)
         launched = time.perf_counter()
         if log.kills < n_kills:
             after_write, d = delay(rng)
             deadline = None if after_write else launched + d
+            whole, frac = int(d), d - int(d)
+            seen, last_at, gap = before, launched, None
             while proc.poll() is None:
                 now = time.perf_counter()
-                if deadline is None and _records_mtime(out) != before:
-                    deadline = now + d
+                if deadline is None:
+                    count = records_written(out)
+                    if count > seen:  # a record: time the generations of this launch
+                        gap = None if seen == before else (now - last_at) / (count - seen)
+                        seen, last_at = count, now
+                    if seen > before + whole:  # the first write and ``whole`` more: kill
+                        # ``frac`` of a generation later, or at the next record at the latest
+                        deadline = now + frac * (gen_s if gap is None else gap)
+                        stop_at = seen + 1
+                elif after_write and records_written(out) >= stop_at:
+                    break
                 if deadline is not None and now >= deadline:
                     break
                 time.sleep(0.002)
@@ -758,9 +779,11 @@ def kill_chain(kind: str, n_kills: int, generations: int, work: Path, rng: np.ra
         first = again = experiment_cmd(out, config, grammar=bnf, processes=processes)
         fresh = lambda out: False
     startup_s, total_s = timed_reference(ref_cmd, ref, code)
+    records = records_written(ref)
+    gen_s = max(total_s - startup_s, 0.05) / max(records, 1)
     log = kill_and_resume(first, again, out, n_kills, rng,
-                          kill_delays(startup_s, total_s, n_kills), snake_grammar(),
-                          fresh_if=fresh, cwd=code)
+                          kill_delays(startup_s, total_s, n_kills, records), snake_grammar(),
+                          gen_s, fresh_if=fresh, cwd=code)
     return KillChain(log, ref, out, startup_s, total_s)
 
 
