@@ -8,7 +8,8 @@ NVRTC's approximate reciprocals, square roots and transcendentals, denormals flu
 stay precise); it is the default (it was not in the twentieth and twenty-first sessions: see
 ``SnakeConfig.fast_math``). The variants but ``precise`` keep the default build's arithmetic
 and change only how ptxas places it (``simulate_kernel``'s ``max_registers`` and
-``shared_spills``), so they must end bit-identical to it; some also force the threads per snake
+``shared_spills``) or where it keeps its values (``store_masked``), so they must end
+bit-identical to it; some also force the threads per snake
 (``lanes``), to use the warps that fewer registers let an SM hold. For each variant and
 population the table times one trial at the launch shape ``simulate`` picks (or the variant's
 lanes), with the ratio against the default build measured in the same run, and how far the
@@ -48,11 +49,13 @@ class Variant(NamedTuple):
     max_registers: int = 0
     shared_spills: bool = False
     lanes: int | None = None
+    store_masked: bool = True
 
     def build(self, block: int) -> dict:
         """``simulate_kernel``'s build options for blocks of ``block`` threads."""
         return {"max_registers": self.max_registers,
-                "shared_spills": block if self.shared_spills else 0}
+                "shared_spills": block if self.shared_spills else 0,
+                "store_masked": self.store_masked}
 
 
 VARIANTS = {
@@ -65,6 +68,7 @@ VARIANTS = {
     "lanes2": Variant("2 lanes a snake", lanes=2),
     "lanes2_reg200": Variant("2 lanes a snake, at most 200 registers (10 warps an SM)",
                              max_registers=200, lanes=2),
+    "computed": Variant("masked blocks computed where used", store_masked=False),
 }
 
 
@@ -78,7 +82,8 @@ def run_variant(variant: Variant, snake: SnakeConfig, tables: dict[int, np.ndarr
     """{pop: (wall seconds of one trial, final centres of mass [pop, 3])}."""
     snake = snake.model_copy(update={"fast_math": variant.fast_math})
     out = {}
-    plain = sim.simulate_kernel
+    plain, masked = sim.simulate_kernel, sim._MASKED
+    sim._MASKED = "stored" if variant.store_masked else "computed"  # the scratch's columns too
     try:
         for pop, tab in tables.items():
             sim.simulate_kernel = functools.partial(
@@ -88,7 +93,7 @@ def run_variant(variant: Variant, snake: SnakeConfig, tables: dict[int, np.ndarr
             com = simulate(tab, snake, device=device, lanes=variant.lanes).com[:, -1]
             out[pop] = (time.perf_counter() - t0, com)
     finally:
-        sim.simulate_kernel = plain
+        sim.simulate_kernel, sim._MASKED = plain, masked
     return out
 
 

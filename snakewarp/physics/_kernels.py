@@ -719,6 +719,22 @@ def push_apart_self(
     return nc
 
 
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return __fmul_rn(a, b);
+#else
+return a * b;
+#endif
+""")
+def mask_mul(a: float, b: float) -> float:
+    """a * b rounded as a product on its own, never fused into a multiply-add: on the GPU a
+    masked block gets the same bits whether it is stored and loaded or used where it is made
+    (NVRTC may fuse a product that goes to a store into nothing, one that goes on into either
+    side of the next subtraction), so every launch shape gives the same results
+    (``simulate_kernel``'s ``store_masked``)."""
+    ...
+
+
 @wp.func
 def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
     """Keep rows/columns with m = 1, make the others identity rows. Kept rows get a compliance
@@ -727,19 +743,26 @@ def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
     out = wp.spatial_matrix()
     for r in range(6):
         for c in range(6):
-            out[r, c] = d[r, c] * m[r] * m[c]
+            out[r, c] = mask_mul(mask_mul(d[r, c], m[r]), m[c])
         out[r, r] = out[r, r] * (1.0 + COMPLIANCE) + (1.0 - m[r])
     return out
 
 
 @wp.func
-def mask_rows_cols(
-    bm: wp.spatial_matrix, mr: wp.spatial_vector, mc: wp.spatial_vector
+def masked_coupling(
+    j_b: wp.array2d(dtype=wp.spatial_matrix),
+    j_mask: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    j: int,
 ) -> wp.spatial_matrix:
+    """B_j (joint j-1 with j) with the active rows of both joints only."""
+    bm = j_b[s, j]
+    mr = j_mask[s, j - 1]
+    mc = j_mask[s, j]
     out = wp.spatial_matrix()
     for r in range(6):
         for c in range(6):
-            out[r, c] = bm[r, c] * mr[r] * mc[c]
+            out[r, c] = mask_mul(mask_mul(bm[r, c], mr[r]), mc[c])
     return out
 
 
@@ -978,7 +1001,7 @@ def tick(prof: wp.array2d(dtype=wp.int64), s: int, lane: int, phase: int, since:
 @functools.cache
 def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     audit: bool = False, max_registers: int = 0,
-                    shared_spills: int = 0) -> wp.Kernel:
+                    shared_spills: int = 0, store_masked: bool = True) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -1011,11 +1034,19 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     that many threads but lays its slots out a warp wide (128 bytes a slot), so spills run past
     the block's shared memory: CUDA error 700 on an H100 and an H200, compute-sanitizer's
     "Invalid __shared__ write" at the first spill (physics README, "Spills in shared memory").
+    ``store_masked`` (the default): the terms phase stores each joint's masked blocks (D_j, B_j
+    with the active rows only; ``j_dm``, ``j_bm`` [pop, joints]) for the recursion; off, the
+    recursion computes them from D_j, B_j and the masks where it uses them (the same bits,
+    ``mask_mul``; those arrays get 0 columns): 4.0 kB less scratch and stores a snake-substep,
+    more serial arithmetic. Off, one thread a snake ran 1.09x faster at 20,000 snakes on an
+    H200 and the lanes 0.98-1.00x at 200 and 2,000; the CPU makes 3 % more instructions
+    (physics README, "Masked blocks computed where they are used").
     """
     coop = lanes > 1
     suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "") + (
         "_audit" if audit else "") + (f"_reg{max_registers}" if max_registers else "") + (
-        f"_smem{shared_spills}" if shared_spills else "")
+        f"_smem{shared_spills}" if shared_spills else "") + (
+        "" if store_masked else "_unmasked")
     build = {}
     if max_registers:
         build["cuda_max_registers"] = max_registers
@@ -1023,7 +1054,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         build.update(enable_cuda_smem_spilling=True, launch_bounds=-(-shared_spills // 32) * 32)
 
     @wp.kernel(name=f"simulate_snakes_{lanes}{suffix}",
-               module="unique" if coop or profile or fast_math or audit or build else None,
+               module="unique" if coop or profile or fast_math or audit or build
+               or not store_masked else None,
                enable_backward=False, **build)
     def simulate_snakes(
         angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
@@ -1077,7 +1109,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         j_b: wp.array2d(dtype=wp.spatial_matrix),
         j_l: wp.array2d(dtype=wp.spatial_matrix),  # Cholesky factors of the eliminated blocks
         j_x: wp.array2d(dtype=wp.spatial_matrix),  # L_{j-1}^-1 B_j
-        j_dm: wp.array2d(dtype=wp.spatial_matrix),  # D_j and B_j with the active rows only
+        # D_j and B_j with the active rows only ([pop, 0] where not ``store_masked``)
+        j_dm: wp.array2d(dtype=wp.spatial_matrix),
         j_bm: wp.array2d(dtype=wp.spatial_matrix),
         j_rhs: wp.array2d(dtype=wp.spatial_vector),  # right-hand side before the elimination
         j_c: wp.array2d(dtype=wp.spatial_vector),
@@ -1324,11 +1357,13 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             af = mul_servo(j_d[s, j], f, 0)
                             if j > 0:
                                 af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
-                                j_bm[s, j] = mask_rows_cols(j_b[s, j], j_mask[s, j - 1], m)
+                                if wp.static(store_masked):
+                                    j_bm[s, j] = masked_coupling(j_b, j_mask, s, j)
                             if j < n_joints - 1:
                                 af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
                             j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
-                            j_dm[s, j] = mask_sym(j_d[s, j], m)
+                            if wp.static(store_masked):
+                                j_dm[s, j] = mask_sym(j_d[s, j], m)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1349,10 +1384,16 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 j = bot - (t - n_top)
                                 nb = j + 1
                                 edge = j + 1
-                            dm = j_dm[s, j]
+                            if wp.static(store_masked):
+                                dm = j_dm[s, j]
+                            else:
+                                dm = mask_sym(j_d[s, j], j_mask[s, j])
                             rhs = j_rhs[s, j]
                             if nb >= 0 and nb < n_joints:
-                                cb = j_bm[s, edge]
+                                if wp.static(store_masked):
+                                    cb = j_bm[s, edge]
+                                else:
+                                    cb = masked_coupling(j_b, j_mask, s, edge)
                                 if t >= n_top:
                                     cb = wp.transpose(cb)
                                 dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
@@ -1362,14 +1403,24 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         if wp.static(profile):
                             t_mark = tick(prof, s, lane, PH_RECURSION, t_mark)
                         if lane == 0:
-                            dm = j_dm[s, mid]
+                            if wp.static(store_masked):
+                                dm = j_dm[s, mid]
+                            else:
+                                dm = mask_sym(j_d[s, mid], j_mask[s, mid])
                             rhs = j_rhs[s, mid]
                             if mid > 0:
-                                dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, j_bm[s, mid], dm,
-                                                 rhs)
+                                if wp.static(store_masked):
+                                    cb = j_bm[s, mid]
+                                else:
+                                    cb = masked_coupling(j_b, j_mask, s, mid)
+                                dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, cb, dm, rhs)
                             if mid < n_joints - 1:
+                                if wp.static(store_masked):
+                                    cb = j_bm[s, mid + 1]
+                                else:
+                                    cb = masked_coupling(j_b, j_mask, s, mid + 1)
                                 dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
-                                                 wp.transpose(j_bm[s, mid + 1]), dm, rhs)
+                                                 wp.transpose(cb), dm, rhs)
                             factor(j_l, j_y, s, mid, dm, rhs)
                             lam_mid = upper_solve(j_l[s, mid], j_y[s, mid])
                             j_lam[s, mid] = lam_mid

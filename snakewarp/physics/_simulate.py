@@ -21,6 +21,10 @@ _LOCK = threading.Lock()
 #: scratch layout: "auto" (interleaved on CUDA, per snake on CPU), or forced "snake" /
 #: "interleaved" (tests check that both give the same result; bench/block_dim.py compares)
 _LAYOUT: Literal["auto", "snake", "interleaved"] = "auto"
+#: masked blocks of the chain solve: "stored" by the terms phase, or "computed" where the
+#: recursion uses them (``simulate_kernel``'s ``store_masked``: a CUDA build option that
+#: bench/cuda_options.py times; a test checks on the CPU that both give the same result)
+_MASKED: Literal["stored", "computed"] = "stored"
 _LOADED: set[tuple[str, str, int | None]] = set()
 #: registers per thread of the kernel on sm_90 (cuobjdump -res-usage: 255), so at most
 #: 65536 / 255 threads per block
@@ -341,23 +345,28 @@ def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Roll
                      for f in fields(Rollout)))
 
 
-def scratch_layout(snake: SnakeConfig, lanes: int) -> list[tuple[int, type]]:
-    """(columns per snake, Warp dtype) of each scratch array, in the kernel's argument order."""
+def scratch_layout(snake: SnakeConfig, lanes: int,
+                   store_masked: bool = True) -> list[tuple[int, type]]:
+    """(columns per snake, Warp dtype) of each scratch array, in the kernel's argument order
+    (``simulate_kernel``'s ``store_masked``: whether the masked blocks get columns)."""
     n, J = snake.n_segments, snake.n_joints
+    Jm = J if store_masked else 0
     cap = n * CONTACTS_PER_SEGMENT
     return [
         *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
         (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
         *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
-        *[(J, wp.spatial_matrix)] * 6, *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
+        *[(J, wp.spatial_matrix)] * 4, *[(Jm, wp.spatial_matrix)] * 2,
+        *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
         (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
         (lanes, wp.vec3), (lanes, float), (lanes, wp.vec3i),
     ]
 
 
-def scratch_bytes(snake: SnakeConfig, lanes: int) -> int:
+def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = True) -> int:
     """Bytes of one snake's scratch arrays (``scratch_layout``)."""
-    return sum(k * wp.types.type_size_in_bytes(t) for k, t in scratch_layout(snake, lanes))
+    return sum(k * wp.types.type_size_in_bytes(t)
+               for k, t in scratch_layout(snake, lanes, store_masked))
 
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
@@ -380,7 +389,9 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         lanes, block_dim = cuda_launch(pop, dev.sm_count, lanes)
     else:
         lanes = lanes or 1
-    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit)
+    store_masked = _MASKED == "stored"
+    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit,
+                             store_masked=store_masked)
     _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
 
@@ -402,9 +413,9 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         return z(shape, dtype)
 
     J = snake.n_joints
-    layout = scratch_layout(snake, lanes)
+    layout = scratch_layout(snake, lanes, store_masked)
     prof_cols = len(PHASES) + 2 + steps * snake.substeps  # int64 counters of the profiled kernel
-    per_snake = scratch_bytes(snake, lanes) + steps * J * 2 * 4 + (
+    per_snake = scratch_bytes(snake, lanes, store_masked) + steps * J * 2 * 4 + (
         (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20) + (8 * prof_cols if profile else 0)
     _check_fits(pop, per_snake, device)
     a = np.ascontiguousarray(a, dtype=np.float32)

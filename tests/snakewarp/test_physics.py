@@ -374,6 +374,23 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
     assert np.array_equal(contiguous.segments, transposed.segments)
 
 
+def test_masked_blocks_computed_where_used_give_the_same_result(monkeypatch):
+    """The build that computes each joint's masked blocks in the recursion instead of loading
+    what the terms phase stored (``simulate_kernel(store_masked=False)``): the same operations
+    on the same values, so the same bits. Tables that make the active set and the
+    held contacts change in every sweep (bang-bang, random, non-finite; boxes; a dead joint)."""
+    import snakewarp.physics._simulate as sim
+
+    snake = SnakeConfig(n_steps=20)
+    tab = _extreme_tables(snake, np.random.default_rng(7), 4)
+    scene = Scene.challenging(snake, 0)
+    stored = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
+    monkeypatch.setattr(sim, "_MASKED", "computed")
+    computed = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
+    assert np.array_equal(stored.segments, computed.segments)
+    assert sim.scratch_bytes(snake, 1, False) == sim.scratch_bytes(snake, 1) - 2 * 14 * 144
+
+
 @pytest.mark.parametrize("lanes", [2, 16])
 def test_lanes_sharing_a_snake_give_bit_identical_results(monkeypatch, lanes):
     """The cooperative kernel (``lanes`` threads per snake) computes every value by
