@@ -1,8 +1,7 @@
 """The physics kernels also compile for the GPU (Hopper, sm_90) with Warp's bundled NVRTC, so a
 CUDA-only codegen error shows up here, on a machine without a GPU: the kernel with one thread
-per snake (also its build that computes the masked blocks where they are used) and the
-cooperative one (a block of threads per snake, tile barriers), and the cooperative one's audit
-variant (diagnostics at every substep)."""
+per snake and the cooperative one (a block of threads per snake, tile barriers), and the
+cooperative one's audit variant (diagnostics at every substep)."""
 
 import sys
 
@@ -11,13 +10,12 @@ import warp as wp
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
-@pytest.mark.parametrize(("lanes", "audit", "stored"),
-                         [(1, False, True), (1, False, False), (16, False, True), (16, True, True)])
-def test_physics_kernels_compile_for_sm90(tmp_path, lanes, audit, stored):
+@pytest.mark.parametrize(("lanes", "audit"), [(1, False), (16, False), (16, True)])
+def test_physics_kernels_compile_for_sm90(tmp_path, lanes, audit):
     from snakewarp.physics._kernels import simulate_kernel
 
-    kernel = simulate_kernel(lanes, audit=audit, store_masked=stored)
-    paths = wp.compile_aot_module(kernel.module, arch=90, module_dir=tmp_path)
+    paths = wp.compile_aot_module(simulate_kernel(lanes, audit=audit).module, arch=90,
+                                  module_dir=tmp_path)
     assert paths and all(p.exists() and p.stat().st_size > 0 for p in paths)
 
 
