@@ -634,7 +634,7 @@ def timed_reference(cmd: list[str], out: Path, cwd: Path = ROOT,
     return (total if first is None else first), total
 
 
-def kill_delays(startup_s: float, total_s: float, n_kills: int, records: int,
+def kill_delays(startup_s: float, n_kills: int, records: int,
                 p_startup: float = 0.2) -> Callable[[np.random.Generator], tuple[bool, float]]:
     """Random kill moments: with probability ``p_startup`` anywhere in the start-up (imports,
     opening the run; seconds after launch), else a random number of generations after the
@@ -677,6 +677,8 @@ def kill_and_resume(first: list[str], again: list[str], out: Path, n_kills: int,
     relaunch ``again`` (or ``first`` while ``fresh_if(out)``, e.g. killed before the run
     directory held a run), ``n_kills`` times, then let the last launch finish. After every kill
     each file of ``out`` must parse. The commands run in ``cwd`` (see :func:`snapshot_sources`).
+    ``gen_s``: seconds a generation takes, for the timed fraction of a kill's delay until a
+    launch has shown its own.
     """
     log = KillLog()
     t0 = time.perf_counter()
@@ -782,7 +784,7 @@ def kill_chain(kind: str, n_kills: int, generations: int, work: Path, rng: np.ra
     records = records_written(ref)
     gen_s = max(total_s - startup_s, 0.05) / max(records, 1)
     log = kill_and_resume(first, again, out, n_kills, rng,
-                          kill_delays(startup_s, total_s, n_kills, records), snake_grammar(),
+                          kill_delays(startup_s, n_kills, records), snake_grammar(),
                           gen_s, fresh_if=fresh, cwd=code)
     return KillChain(log, ref, out, startup_s, total_s)
 
