@@ -85,7 +85,8 @@ class SnakeEvaluator:
         #: a trial that touches itself at more than this share of its control steps scores 0
         #: (``EvolveConfig.fitness_self_contact_max``; 1: any may)
         self.self_contact_max = self_contact_max
-        #: trials scored 0 because the simulation became implausible (see ``plausible``)
+        #: trial simulations (one a trial and substep count) scored 0 because the simulation
+        #: became implausible (see ``plausible``)
         self.implausible = 0
         #: trials simulated by ``fitness_of_trials``: those it had not simulated before
         self.simulated = 0
