@@ -17,8 +17,9 @@
 #                                    # builds (issue #3's open targets; ~6 min)
 #   bash bench/device_run.sh ab      # throughput of this tree and of the one in _baseline/ in
 #                                    # turn, ROUNDS (3) rounds at 200 and 2,000, one at 20,000
-#   bash bench/device_run.sh check   # the audited robustness tables, CPU/CUDA agreement, lanes'
-#                                    # bit-identity, throughput beside MuJoCo Warp at 2,000
+#   bash bench/device_run.sh check   # the same bits as the tree in _baseline/ (if there is
+#                                    # one), the audited robustness tables, CPU/CUDA agreement,
+#                                    # lanes' bit-identity, throughput beside MuJoCo Warp at 2,000
 #   bash bench/device_run.sh ab+check  # both, most important first (~7 min)
 #   bash bench/device_run.sh quick     # ab+check without MuJoCo Warp (no .wpdev/4 to carry)
 #   bash bench/device_run.sh brief     # check, then one round of ab at 200 and 2,000 (~4 min)
@@ -133,6 +134,9 @@ ab_largest() {
   step ab_head_20000 python3 bench/throughput.py --devices cuda:0 --pops 20000 --mujoco-max-pop 0
 }
 check() {  # what a kernel change must not break on the GPU
+  if [ -d _baseline ]; then  # a change meant to keep the bits: the same as the baseline's?
+    step same_bits python3 bench/same_bits.py --baseline _baseline --lanes 1 4 8 16
+  fi
   step robustness python3 bench/robustness.py --device cuda:0
   step cpu_vs_cuda python3 bench/cpu_vs_cuda.py --device cuda:0 --population 2000
   step lanes python3 bench/lanes.py --pops 200 1056 --lanes 1 4 8 16

@@ -157,6 +157,37 @@ def cardan_rows(qa: wp.quat, ang: wp.vec3) -> wp.mat33:
     return wp.mat33(gh[0], gh[1], gh[2], yf[0], yf[1], yf[2], gt[0], gt[1], gt[2])
 
 
+@wp.func_native("""
+const float x = r[0], y = r[1], z = r[2];
+wp::mat_t<3, 3, float> out;
+for (int c = 0; c < 3; ++c) {
+    out.data[0][c] = fmaf(y, m.data[2][c], fmaf(-z, m.data[1][c], 0.0f));
+    out.data[1][c] = fmaf(-x, m.data[2][c], fmaf(z, m.data[0][c], 0.0f));
+    out.data[2][c] = fmaf(x, m.data[1][c], fmaf(-y, m.data[0][c], 0.0f));
+}
+return out;
+""")
+def skew_mul(r: wp.vec3, m: wp.mat33) -> wp.mat33:
+    """``wp.skew(r) @ m`` by the product's multiply-adds in its order, less those by the skew
+    matrix's zeros: 18 of its 27 (the same bits up to the sign of a zero)."""
+    ...
+
+
+@wp.func_native("""
+const float x = r[0], y = r[1], z = r[2];
+wp::mat_t<3, 3, float> out;
+for (int i = 0; i < 3; ++i) {
+    out.data[i][0] = fmaf(m.data[i][2], y, fmaf(m.data[i][1], -z, 0.0f));
+    out.data[i][1] = fmaf(m.data[i][2], -x, fmaf(m.data[i][0], z, 0.0f));
+    out.data[i][2] = fmaf(m.data[i][1], x, fmaf(m.data[i][0], -y, 0.0f));
+}
+return out;
+""")
+def mul_skew_t(m: wp.mat33, r: wp.vec3) -> wp.mat33:
+    """``m @ wp.transpose(wp.skew(r))`` the same way (``skew_mul``)."""
+    ...
+
+
 @wp.func
 def joint_gram(
     r1: wp.vec3,
@@ -173,17 +204,21 @@ def joint_gram(
 ) -> wp.spatial_matrix:
     """J1 W J2^T for two joint Jacobians acting on the same body, J = [[s I, -s [r]x], [0, t G]]
     (rows: attachment point, then twist, horizontal, vertical), W = [[ll, la], [la^T, aa]] the
-    body's inverse mass with its held contact directions taken out (``held_inverse_mass``)."""
-    k1 = wp.skew(r1)
-    k2 = wp.skew(r2)
-    al = wp.transpose(la)
-    m1 = ll * s1 - k1 @ al * s1
-    m2 = la * s1 - k1 @ aa * s1
-    m3 = g1 @ al * t1
+    body's inverse mass with its held contact directions taken out (``held_inverse_mass``).
+    ``la`` is 0 unless the body's contact sticks (then one of its three off-diagonal pairs is
+    not), and its products are skipped: the same bits (a product with 0 gives +0 here)."""
+    zero = wp.mat33(0.0)
+    m1 = ll * s1 - zero * s1
+    m2 = la * s1 - skew_mul(r1, aa) * s1
+    m3 = zero * t1
     m4 = g1 @ aa * t1
-    aa_out = m1 * s2 - m2 @ wp.transpose(k2) * s2
+    if la[0, 1] != 0.0 or la[0, 2] != 0.0 or la[1, 2] != 0.0:
+        al = wp.transpose(la)
+        m1 = ll * s1 - skew_mul(r1, al) * s1
+        m3 = g1 @ al * t1
+    aa_out = m1 * s2 - mul_skew_t(m2, r2) * s2
     ab = m2 @ wp.transpose(g2) * t2
-    ba = m3 * s2 - m4 @ wp.transpose(k2) * s2
+    ba = m3 * s2 - mul_skew_t(m4, r2) * s2
     bb = m4 @ wp.transpose(g2) * t2
     out = wp.spatial_matrix()
     for r in range(3):

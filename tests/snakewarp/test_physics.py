@@ -391,6 +391,70 @@ def test_masked_blocks_computed_where_used_give_the_same_result(monkeypatch):
     assert sim.scratch_bytes(snake, 1, False) == sim.scratch_bytes(snake, 1) - 2 * 14 * 144
 
 
+def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
+    """``joint_gram`` multiplies by skew matrices without their zeros (``skew_mul``,
+    ``mul_skew_t``) and skips the products with ``la`` where it is 0 (no contact sticking): the
+    same values as the plain matrix products it replaced, for bodies with and without a
+    sticking contact, levers with exact zeros among their components (the straight chain's)."""
+    import warp as wp
+
+    from snakewarp.physics import _kernels as k
+
+    @wp.kernel(enable_backward=False)
+    def both(r1: wp.array(dtype=wp.vec3), r2: wp.array(dtype=wp.vec3),
+             g: wp.array(dtype=wp.mat33), w: wp.array(dtype=wp.mat33),
+             out: wp.array2d(dtype=wp.spatial_matrix)):
+        i = wp.tid()
+        ll = w[3 * i]
+        la = w[3 * i + 1]
+        aa = w[3 * i + 2]
+        g1 = g[2 * i]
+        g2 = g[2 * i + 1]
+        out[i, 0] = k.joint_gram(r1[i], g1, 1.0, -1.0, r2[i], g2, -1.0, 1.0, ll, la, aa)
+        k1 = wp.skew(r1[i])
+        k2 = wp.skew(r2[i])
+        al = wp.transpose(la)
+        m1 = ll - k1 @ al
+        m2 = la - k1 @ aa
+        m3 = g1 @ al * -1.0
+        m4 = g1 @ aa * -1.0
+        ref = wp.spatial_matrix()
+        blocks = wp.mat33(0.0)
+        for q in range(4):
+            if q == 0:
+                blocks = m1 * -1.0 - m2 @ wp.transpose(k2) * -1.0
+            elif q == 1:
+                blocks = m2 @ wp.transpose(g2)
+            elif q == 2:
+                blocks = m3 * -1.0 - m4 @ wp.transpose(k2) * -1.0
+            else:
+                blocks = m4 @ wp.transpose(g2)
+            for a in range(3):
+                for b in range(3):
+                    ref[3 * (q // 2) + a, 3 * (q % 2) + b] = blocks[a, b]
+        out[i, 1] = ref
+
+    rng = np.random.default_rng(3)
+    n = 64
+    r1 = rng.normal(size=(n, 3)) * 0.025
+    r1[::4, 1:] = 0.0  # levers along the chain axis
+    r2 = rng.normal(size=(n, 3)) * 0.025
+    w = rng.normal(size=(n, 3, 3, 3))
+    w[:, 0] = w[:, 0] @ np.swapaxes(w[:, 0], 1, 2)  # symmetric ll, aa
+    w[:, 2] = w[:, 2] @ np.swapaxes(w[:, 2], 1, 2)
+    w[::2, 1] = 0.0  # half the bodies without a sticking contact: la = 0
+    out = wp.zeros((n, 2), dtype=wp.spatial_matrix, device="cpu")
+    wp.launch(both, dim=n, device="cpu", inputs=[
+        wp.array(r1.astype(np.float32), dtype=wp.vec3, device="cpu"),
+        wp.array(r2.astype(np.float32), dtype=wp.vec3, device="cpu"),
+        wp.array(rng.normal(size=(2 * n, 3, 3)).astype(np.float32), dtype=wp.mat33, device="cpu"),
+        wp.array(w.reshape(3 * n, 3, 3).astype(np.float32), dtype=wp.mat33, device="cpu"),
+        out])
+    got = out.numpy()
+    assert np.array_equal(got[:, 0], got[:, 1])
+    assert np.count_nonzero(got[:, 0]) > 0.9 * got[:, 0].size
+
+
 @pytest.mark.parametrize("lanes", [2, 16])
 def test_lanes_sharing_a_snake_give_bit_identical_results(monkeypatch, lanes):
     """The cooperative kernel (``lanes`` threads per snake) computes every value by
