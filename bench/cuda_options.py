@@ -8,7 +8,9 @@ NVRTC's approximate reciprocals, square roots and transcendentals, denormals flu
 stay precise); it is the default (it was not in the twentieth and twenty-first sessions: see
 ``SnakeConfig.fast_math``). The variants but ``precise`` keep the default build's arithmetic
 and change only how ptxas places it (``simulate_kernel``'s ``max_registers`` and
-``shared_spills``) or where it keeps its values (``store_masked``), so they must end
+``shared_spills``) or where it keeps its values (``store_masked``: the default build computes
+the masked blocks where they are used at one thread a snake and stores them at more lanes;
+``stored`` and ``computed`` do one or the other in every shape), so they must end
 bit-identical to it; some also force the threads per snake
 (``lanes``), to use the warps that fewer registers let an SM hold. For each variant and
 population the table times one trial at the launch shape ``simulate`` picks (or the variant's
@@ -49,13 +51,15 @@ class Variant(NamedTuple):
     max_registers: int = 0
     shared_spills: bool = False
     lanes: int | None = None
-    store_masked: bool = True
+    store_masked: bool | None = None  # None: ``simulate``'s choice (``stores_masked_blocks``)
 
-    def build(self, block: int) -> dict:
-        """``simulate_kernel``'s build options for blocks of ``block`` threads."""
+    def build(self, lanes: int, block: int) -> dict:
+        """``simulate_kernel``'s build options for ``lanes`` a snake in blocks of ``block``."""
+        stored = (sim.stores_masked_blocks(False, lanes) if self.store_masked is None
+                  else self.store_masked)
         return {"max_registers": self.max_registers,
                 "shared_spills": block if self.shared_spills else 0,
-                "store_masked": self.store_masked}
+                "store_masked": stored}
 
 
 VARIANTS = {
@@ -68,7 +72,8 @@ VARIANTS = {
     "lanes2": Variant("2 lanes a snake", lanes=2),
     "lanes2_reg200": Variant("2 lanes a snake, at most 200 registers (10 warps an SM)",
                              max_registers=200, lanes=2),
-    "computed": Variant("masked blocks computed where used", store_masked=False),
+    "computed": Variant("masked blocks computed where used, every shape", store_masked=False),
+    "stored": Variant("masked blocks stored, every shape", store_masked=True),
 }
 
 
@@ -83,11 +88,11 @@ def run_variant(variant: Variant, snake: SnakeConfig, tables: dict[int, np.ndarr
     snake = snake.model_copy(update={"fast_math": variant.fast_math})
     out = {}
     plain, masked = sim.simulate_kernel, sim._MASKED
-    sim._MASKED = "stored" if variant.store_masked else "computed"  # the scratch's columns too
+    sim._MASKED = {None: "auto", True: "stored", False: "computed"}[variant.store_masked]
     try:
         for pop, tab in tables.items():
             sim.simulate_kernel = functools.partial(
-                plain, **variant.build(shape(variant, pop, sm_count)[1]))
+                plain, **variant.build(*shape(variant, pop, sm_count)))
             simulate(tab[:, :1], snake, device=device, lanes=variant.lanes)  # load the shape
             t0 = time.perf_counter()
             com = simulate(tab, snake, device=device, lanes=variant.lanes).com[:, -1]
@@ -118,7 +123,7 @@ def main() -> None:
         v = VARIANTS[name]
         for lanes, block in sorted({shape(v, p, dev.sm_count) for p in args.pops}):
             procs += precompile([(lanes, block)], args.device, fast_math=v.fast_math,
-                                build=v.build(block), wait=False)
+                                build=v.build(lanes, block), wait=False)
     for p in procs:
         p.wait()
     print(f"# {dev.name} ({args.device}), {args.steps} control steps, warp {wp.__version__}; "

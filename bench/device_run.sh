@@ -30,9 +30,9 @@
 #                                      # throughput on random genotypes' tables (~3 min)
 #   bash bench/device_run.sh record    # gp, then throughput on the default tables, then check
 #                                      # without compiling first (~5 min; a session's record)
-#   bash bench/device_run.sh options   # CUDA builds (masked blocks computed where used, register
-#                                      # caps, shared spills, 2 lanes) at 200, 2,000, 20,000
-#                                      # snakes: time, same results
+#   bash bench/device_run.sh options   # CUDA builds (masked blocks stored or computed in every
+#                                      # shape, register caps, shared spills, 2 lanes) at 200,
+#                                      # 2,000, 20,000 snakes: time, same results
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -193,6 +193,6 @@ case "${1:-all}" in
       --mujoco-max-pop 0
     check ;;
   options) step cuda_options python3 bench/cuda_options.py --pops 200 2000 20000 --steps 30 \
-    --variants computed precise shared reg168 lanes2 lanes2_reg200 ;;
+    --variants stored computed precise shared reg168 lanes2 lanes2_reg200 ;;
 esac
 cat "$OUT/log.txt"

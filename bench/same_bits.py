@@ -65,7 +65,8 @@ def main() -> None:
         paths = {name: f"{tmp}/{name}.npz" for name in ("baseline", "this")}
         procs = []
         for name, root in (("baseline", args.baseline.resolve()), ("this", ROOT)):
-            env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root), str(ROOT)]))
+            env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+                [str(root), str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
             procs.append(subprocess.Popen(
                 [sys.executable, str(Path(__file__).resolve()), "--emit", paths[name],
                  "--device", args.device, "--pop", str(args.pop), "--steps", str(args.steps),

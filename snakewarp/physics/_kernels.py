@@ -1073,9 +1073,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     with the active rows only; ``j_dm``, ``j_bm`` [pop, joints]) for the recursion; off, the
     recursion computes them from D_j, B_j and the masks where it uses them (the same bits,
     ``mask_mul``; those arrays get 0 columns): 4.0 kB less scratch and stores a snake-substep,
-    more serial arithmetic. Off, one thread a snake ran 1.09x faster at 20,000 snakes on an
-    H200 and the lanes 0.98-1.00x at 200 and 2,000; the CPU makes 3 % more instructions
-    (physics README, "Masked blocks computed where they are used").
+    more serial arithmetic. Off, one thread a snake runs 1.07-1.08x faster at 20,000 snakes on
+    an H200 with the same bits (``bench/same_bits.py``), the lanes 0.97-1.00x at 200 and 2,000,
+    and the CPU makes 3 % more instructions, so ``simulate`` turns it off for CUDA launches of
+    one thread a snake only (``_simulate._MASKED``; physics README, "Masked blocks computed
+    where they are used").
     """
     coop = lanes > 1
     suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "") + (

@@ -22,9 +22,12 @@ _LOCK = threading.Lock()
 #: "interleaved" (tests check that both give the same result; bench/block_dim.py compares)
 _LAYOUT: Literal["auto", "snake", "interleaved"] = "auto"
 #: masked blocks of the chain solve: "stored" by the terms phase, or "computed" where the
-#: recursion uses them (``simulate_kernel``'s ``store_masked``: a CUDA build option that
-#: bench/cuda_options.py times; a test checks on the CPU that both give the same result)
-_MASKED: Literal["stored", "computed"] = "stored"
+#: recursion uses them (``simulate_kernel``'s ``store_masked``: the same bits, checked on the
+#: CPU by a test and on an H200 by bench/same_bits.py; bench/cuda_options.py times both);
+#: "auto": computed for CUDA launches of one thread a snake (fewer stores: 1.08x at 20,000
+#: snakes on an H200), stored for the lanes and the CPU (0.97-1.00x there; 3 % more CPU
+#: instructions)
+_MASKED: Literal["auto", "stored", "computed"] = "auto"
 _LOADED: set[tuple[str, str, int | None]] = set()
 #: registers per thread of the kernel on sm_90 (cuobjdump -res-usage: 255), so at most
 #: 65536 / 255 threads per block
@@ -369,6 +372,14 @@ def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = True) -> 
                for k, t in scratch_layout(snake, lanes, store_masked))
 
 
+def stores_masked_blocks(cpu: bool, lanes: int) -> bool:
+    """Whether a launch on the CPU (``cpu``) or a GPU with ``lanes`` threads a snake runs the
+    kernel that stores the masked blocks (``simulate_kernel``'s ``store_masked``; ``_MASKED``)."""
+    if _MASKED == "auto":
+        return cpu or lanes > 1
+    return _MASKED == "stored"
+
+
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
             n_boxes: int, device: str, rec: bool, drop_height_m: float, threads: int | None,
             block_dim: int | None, lanes: int | None, profile: bool = False,
@@ -389,7 +400,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         lanes, block_dim = cuda_launch(pop, dev.sm_count, lanes)
     else:
         lanes = lanes or 1
-    store_masked = _MASKED == "stored"
+    store_masked = stores_masked_blocks(dev.is_cpu, lanes)
     kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit,
                              store_masked=store_masked)
     _ensure_loaded(kernel, device, block_dim)

@@ -22,7 +22,9 @@ def test_physics_kernels_compile_for_sm90(tmp_path, lanes, audit):
 @pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
 def test_fast_math_reaches_the_gpu_build_only(tmp_path):
     """``SnakeConfig.fast_math`` compiles the GPU kernel with approximate square roots (the
-    precise build has only ``sqrt.rn``); on the CPU it changes nothing."""
+    precise build has only ``sqrt.rn``); on the CPU it changes nothing. The kernel is the one a
+    CUDA launch of one thread a snake runs (the masked blocks computed where they are used,
+    ``_simulate._MASKED``), whose products of masks are rounded on their own (``mask_mul``)."""
     import numpy as np
 
     from snakewarp.gaits import sidewinding
@@ -30,10 +32,10 @@ def test_fast_math_reaches_the_gpu_build_only(tmp_path):
     from snakewarp.physics._kernels import simulate_kernel
     from snakewarp.snake import SnakeConfig
 
-    wp.compile_aot_module(simulate_kernel(1, fast_math=True).module, arch=90,
-                          module_dir=tmp_path, use_ptx=True)
+    wp.compile_aot_module(simulate_kernel(1, fast_math=True, store_masked=False).module,
+                          arch=90, module_dir=tmp_path, use_ptx=True)
     ptx = b"".join(p.read_bytes() for p in tmp_path.rglob("*.ptx"))
-    assert b"sqrt.approx" in ptx and b"sqrt.rn" not in ptx
+    assert b"sqrt.approx" in ptx and b"sqrt.rn" not in ptx and b"mul.rn.ftz.f32" in ptx
     precise, fast = SnakeConfig(n_steps=5), SnakeConfig(n_steps=5, fast_math=True)
     tab = np.stack([sidewinding(precise)[:5]] * 2)
     assert np.array_equal(simulate(tab, precise).com, simulate(tab, fast).com)

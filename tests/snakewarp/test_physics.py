@@ -378,7 +378,8 @@ def test_masked_blocks_computed_where_used_give_the_same_result(monkeypatch):
     """The build that computes each joint's masked blocks in the recursion instead of loading
     what the terms phase stored (``simulate_kernel(store_masked=False)``): the same operations
     on the same values, so the same bits. Tables that make the active set and the
-    held contacts change in every sweep (bang-bang, random, non-finite; boxes; a dead joint)."""
+    held contacts change in every sweep (bang-bang, random, non-finite; boxes; a dead joint).
+    The default (``_MASKED = "auto"``) computes them on GPUs at one thread a snake only."""
     import snakewarp.physics._simulate as sim
 
     snake = SnakeConfig(n_steps=20)
@@ -389,6 +390,9 @@ def test_masked_blocks_computed_where_used_give_the_same_result(monkeypatch):
     computed = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
     assert np.array_equal(stored.segments, computed.segments)
     assert sim.scratch_bytes(snake, 1, False) == sim.scratch_bytes(snake, 1) - 2 * 14 * 144
+    monkeypatch.setattr(sim, "_MASKED", "auto")  # the default: computed on GPUs, one thread a snake
+    assert [sim.stores_masked_blocks(cpu, lanes) for cpu, lanes in
+            [(True, 1), (True, 16), (False, 1), (False, 8)]] == [True, True, False, True]
 
 
 def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
