@@ -1,12 +1,16 @@
 """Throughput of snakewarp's physics: snake-substeps per second and seconds per trial.
 
     python bench/throughput.py [--devices cpu cuda:0] [--pops 200 2000 20000] [--steps 180]
+                               [--repeat 1]
 
 Prints one row per device and population: wall seconds for one trial of the whole population
 (compile excluded), seconds per trial per snake, snake-substeps/s, and, when the optional
 the ``mujoco`` package (``snakewarp.mujoco_twin``) is importable, MuJoCo (one CPU core, 1 ms
 timestep) and MuJoCo Warp (GPU) on the same model as ratios ``snakewarp speed / MuJoCo speed``.
-The CPU ratio is per core: snakewarp's CPU time is divided over the cores it used.
+The CPU ratio is per core: snakewarp's CPU time is divided over the cores it used. With
+``--repeat N`` each row times N rounds, snakewarp then MuJoCo's CPU rate in turn, and reports
+the fastest of each (the least disturbed by other work on a shared machine) with the range of
+the rounds' per-core ratios beside; MuJoCo Warp is timed once.
 Tables are random serpenoid sidewinding gaits (contacts and servos busy, like evolved gaits),
 or with ``--tables genotypes`` those of random genotypes of ``grammars/snake.bnf`` (ramped
 half-and-half, as a run's generation 0 and most of Fig. 5's populations: many bang-bang tables
@@ -77,16 +81,53 @@ def time_snakewarp(tables: np.ndarray, snake: SnakeConfig, device: str,
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def mujoco_columns(snake: SnakeConfig, tables: np.ndarray, device: str) -> str:
+def cpu_row(tables: np.ndarray, snake: SnakeConfig, repeat: int, mujoco: bool) -> str:
+    """The CPU columns of a row: the fastest of ``repeat`` rounds of snakewarp (wall and CPU
+    seconds) and of MuJoCo's one-core rate, timed in turn, and the per-core ratio."""
+    pop = len(tables)
+    rounds = []
+    for _ in range(repeat):
+        wall, cpu = time_snakewarp(tables, snake, "cpu")
+        rounds.append((wall, cpu, mujoco_cpu_rate(snake) if mujoco else None))
+    wall = min(r[0] for r in rounds)
+    cpu = min(r[1] for r in rounds)
+    per_core = cpu / pop  # CPU seconds per snake-trial on one core
+    line = (f"{wall:8.2f} s/trial  {wall / pop * 1e3:7.2f} ms/snake "
+            f"{pop * snake.n_steps * snake.substeps / wall:10.3e} snake-substeps/s"
+            f"  {per_core * 1e3:6.1f} ms/snake/core ({cpu / wall:.2f} cores busy)")
+    if not mujoco:
+        return line + "  | MuJoCo skipped"
+    if isinstance(rounds[0][2], str):
+        return line + f"  | {rounds[0][2]}"
+    sps = max(r[2] for r in rounds)
+    ratio = snake.trial_s / 0.001 / sps / per_core
+    line += (f"  | MuJoCo CPU {sps:,.0f} steps/s/core ({snake.trial_s / 0.001 / sps:.3f} s/trial)"
+             f"  ratio {ratio:.1f}x per core")
+    if repeat > 1:
+        each = [snake.trial_s / 0.001 / r[2] / (r[1] / pop) for r in rounds]
+        line += f" (best of {repeat}; rounds {min(each):.1f}-{max(each):.1f}x)"
+    return line
+
+
+def mujoco_cpu_rate(snake: SnakeConfig) -> float | str:
+    """MuJoCo's steps per second on one core at a 1 ms step, or why it cannot run."""
     try:
         import mujoco  # noqa: F401
 
         from snakewarp import mujoco_twin
     except ImportError:
         return "mujoco not installed"
-    if device == "cpu":
-        sps = mujoco_twin.mujoco_cpu_steps_per_s(snake, timestep=0.001)
-        return f"MuJoCo CPU {sps:,.0f} steps/s/core ({snake.trial_s / 0.001 / sps:.3f} s/trial)"
+    return mujoco_twin.mujoco_cpu_steps_per_s(snake, timestep=0.001)
+
+
+def mujoco_columns(snake: SnakeConfig, tables: np.ndarray, device: str) -> str:
+    """MuJoCo Warp's seconds per trial on ``device`` for the same tables, or why not."""
+    try:
+        import mujoco  # noqa: F401
+
+        from snakewarp import mujoco_twin
+    except ImportError:
+        return "mujoco not installed"
     try:
         sec = mujoco_twin.mujoco_warp_seconds_per_trial(
             tables, snake, timestep=0.001, device=device
@@ -124,6 +165,8 @@ def main() -> None:
     add_tables_option(ap)
     ap.add_argument("--mujoco-max-pop", type=int, default=2000,
                     help="skip the MuJoCo columns above this population (0: never run them)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="CPU rows: rounds of snakewarp and MuJoCo in turn, the fastest of each")
     args = ap.parse_args()
     import warp as wp
 
@@ -140,26 +183,21 @@ def main() -> None:
     for device in devices:
         for pop in args.pops:
             tables = TABLES[args.tables](snake, pop, rng)
+            if device == "cpu":
+                print(f"{device:10s} pop {pop:6d}: " + cpu_row(
+                    tables, snake, args.repeat, pop <= args.mujoco_max_pop), flush=True)
+                continue
             wall, cpu = time_snakewarp(tables, snake, device)
             sub = pop * snake.n_steps * snake.substeps
             line = (
                 f"{device:10s} pop {pop:6d}: {wall:8.2f} s/trial  {wall / pop * 1e3:7.2f} ms/snake "
                 f"{sub / wall:10.3e} snake-substeps/s"
             )
-            if device == "cpu":
-                per_core = cpu / pop  # CPU seconds per snake-trial on one core
-                line += f"  {per_core * 1e3:6.1f} ms/snake/core ({cpu / wall:.2f} cores busy)"
-                mj = mujoco_columns(snake, tables, device) if pop <= args.mujoco_max_pop \
-                    else "MuJoCo skipped"
-                if mj.startswith("MuJoCo CPU"):
-                    sps = float(mj.split()[2].replace(",", ""))
-                    mj += f"  ratio {snake.trial_s / 0.001 / sps / per_core:.1f}x per core"
-            else:
-                gpu = device.split("+")[0]  # a hybrid "cuda:N+cpu" is compared with its GPU
-                mj = mujoco_columns(snake, tables, gpu) if pop <= args.mujoco_max_pop \
-                    else "MuJoCo Warp skipped"
-                if mj.startswith("MuJoCo Warp") and "skipped" not in mj:
-                    mj += f"  ratio {float(mj.split()[2]) / wall:.1f}x"
+            gpu = device.split("+")[0]  # a hybrid "cuda:N+cpu" is compared with its GPU
+            mj = mujoco_columns(snake, tables, gpu) if pop <= args.mujoco_max_pop \
+                else "MuJoCo Warp skipped"
+            if mj.startswith("MuJoCo Warp") and "skipped" not in mj:
+                mj += f"  ratio {float(mj.split()[2]) / wall:.1f}x"
             print(line + "  | " + mj, flush=True)
 
 
