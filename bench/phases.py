@@ -50,23 +50,26 @@ def timed(tables, snake, device, profile):
 #: per refactored block row). Fixed: the prediction (x, q, v, previous x, q: 68 B a sphere),
 #: the velocities (24 B), the joint rows (ra, rb, gradients, C, mask, fix, angles, kinds: 148 B
 #: a joint), the held inverse masses (108 B a sphere), the first sweep's J W J^T blocks and
-#: masked terms of every joint (D, B: 288 B; masked D, B and right-hand side: 312 B) and the
-#: position update (28 B a sphere). Per sweep: every joint's multipliers (24 B). Per refactored
-#: row: its Cholesky factor, L^-1 B and y (312 B). Later sweeps' recomputed blocks and terms, the
-#: contacts and a second Newton step are left out, so this is a lower bound.
+#: masked terms of every joint (D, B: 288 B; the right-hand side: 24 B; the masked D and B:
+#: 288 B more where the kernel stores them, ``STORES_MASKED_PER_JOINT``) and the position update
+#: (28 B a sphere). Per sweep: every joint's multipliers (24 B). Per refactored row: its Cholesky
+#: factor, L^-1 B and y (312 B). Later sweeps' recomputed blocks and terms, the contacts and a
+#: second Newton step are left out, so this is a lower bound.
 STORES_PER_SPHERE = 68 + 24 + 108 + 28
-STORES_PER_JOINT = 148 + 288 + 312
+STORES_PER_JOINT = 148 + 288 + 24
+STORES_MASKED_PER_JOINT = 288
 STORES_PER_SWEEP_JOINT = 24
 STORES_PER_ROW = 312
 #: snake-substeps per second of issue 3's target at 20,000 snakes (one H100)
 TARGET_RATE = 3e8
 
 
-def substep_stores(n_seg: int, sweeps: float, rows: float) -> float:
+def substep_stores(n_seg: int, sweeps: float, rows: float, store_masked: bool = True) -> float:
     """Bytes a snake's substep stores at ``sweeps`` sweeps and ``rows`` refactored block rows
-    (both per substep)."""
+    (both per substep), by a kernel that stores the masked blocks or not (``store_masked``)."""
     n_joints = n_seg - 1
-    return (n_seg * STORES_PER_SPHERE + n_joints * STORES_PER_JOINT
+    per_joint = STORES_PER_JOINT + (STORES_MASKED_PER_JOINT if store_masked else 0)
+    return (n_seg * STORES_PER_SPHERE + n_joints * per_joint
             + sweeps * n_joints * STORES_PER_SWEEP_JOINT + rows * STORES_PER_ROW)
 
 
@@ -109,7 +112,9 @@ def main() -> None:
         prof_s, prof = timed(tables, snake, args.device, True)
         assert np.array_equal(plain.com, prof.com), "the profiled kernel changed the results"
         cyc = prof.phase_cycles.sum(axis=0).astype(float)
-        shape = "1 x 1" if dev.is_cpu else "{} x {}".format(*sim.cuda_launch(pop, dev.sm_count))
+        lanes, block = (1, 1) if dev.is_cpu else sim.cuda_launch(pop, dev.sm_count)
+        shape = f"{lanes} x {block}"
+        stored = sim.stores_masked_blocks(dev.is_cpu, lanes)
         subs = args.steps * snake.substeps * pop
         sweeps, refactored = prof.solver_sweeps.sum(axis=0)
         cols.append(f"{pop} ({shape}): {plain_s:.2f} s, profiled {prof_s:.2f} s; "
@@ -117,7 +122,8 @@ def main() -> None:
         for name, c in zip(PHASES, cyc):
             rows.setdefault(name, []).append(100.0 * c / cyc.sum())
         waits.append((pop, shape, [warp_cost(prof.substep_sweeps, g) for g in GROUPS]))
-        stores.append((pop, substep_stores(snake.n_segments, sweeps / subs, refactored / subs)))
+        stores.append((pop, substep_stores(snake.n_segments, sweeps / subs, refactored / subs,
+                                           stored), sim.scratch_bytes(snake, lanes, stored)))
     print(f"# {dev.name}; {args.steps} control steps x {snake.substeps} substeps; share of "
           "each snake's first-lane cycles (%); columns: population (lanes x threads per block)")
     print("| phase | " + " | ".join(cols) + " |")
@@ -131,18 +137,17 @@ def main() -> None:
     print("|---|" + "---|" * len(GROUPS))
     for pop, shape, costs in waits:
         print(f"| {pop} ({shape}) | " + " | ".join(f"{c:.2f}" for c in costs) + " |")
-    scratch = sim.scratch_bytes(snake, 1)
-    print(f"\n# bytes a snake's substep stores into its scratch ({scratch / 1e3:.1f} kB a snake), a "
-          f"lower bound on its traffic; once the population's scratch exceeds the L2 "
-          f"({args.l2_mb:.0f} MB), the stores reach the memory, and at {args.bandwidth} TB/s "
-          f"they alone allow this rate")
-    print("| population | stores per snake-substep (kB) | scratch / L2 | bound (snake-substeps/s) "
-          "| bound / 3e8 target |")
-    print("|---|---|---|---|---|")
-    for pop, b in stores:
+    print("\n# bytes a snake's substep stores into its scratch, a lower bound on its traffic; "
+          f"once the population's scratch exceeds the L2 ({args.l2_mb:.0f} MB), the stores "
+          f"reach the memory, and at {args.bandwidth} TB/s they alone allow this rate")
+    print("| population | stores per snake-substep (kB) | scratch a snake (kB) | scratch / L2 "
+          "| bound (snake-substeps/s) | bound / 3e8 target |")
+    print("|---|---|---|---|---|---|")
+    for pop, b, scratch in stores:
         bound = args.bandwidth * 1e12 / b
-        print(f"| {pop} | {b / 1e3:.1f} | {pop * scratch / (args.l2_mb * 1e6):.1f}x | "
-              f"{bound:.2e} | {bound / TARGET_RATE:.2f}x |")
+        print(f"| {pop} | {b / 1e3:.1f} | {scratch / 1e3:.1f} | "
+              f"{pop * scratch / (args.l2_mb * 1e6):.1f}x | {bound:.2e} | "
+              f"{bound / TARGET_RATE:.2f}x |")
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ def test_warp_cost_is_the_groups_most_sweeps_over_the_sweeps_needed():
 def test_substep_stores_count_every_joint_once_and_grow_with_the_solve_effort():
     # 15 spheres, 14 joints: 228 B a sphere and 748 B a joint at no sweep
     assert substep_stores(15, 0, 0) == 15 * 228 + 14 * 748
+    assert substep_stores(15, 0, 0) - substep_stores(15, 0, 0, store_masked=False) == 14 * 288
     # a sweep stores every joint's 6 multipliers (24 B), a refactored row its factors (312 B)
     assert substep_stores(15, 1, 0) - substep_stores(15, 0, 0) == 14 * 24
     assert substep_stores(15, 3.5, 10.0) - substep_stores(15, 3.5, 9.0) == 312
