@@ -201,18 +201,21 @@ def joint_gram(
     ll: wp.mat33,
     la: wp.mat33,
     aa: wp.mat33,
+    skip_zero_la: bool,
 ) -> wp.spatial_matrix:
     """J1 W J2^T for two joint Jacobians acting on the same body, J = [[s I, -s [r]x], [0, t G]]
     (rows: attachment point, then twist, horizontal, vertical), W = [[ll, la], [la^T, aa]] the
     body's inverse mass with its held contact directions taken out (``held_inverse_mass``).
     ``la`` is 0 unless the body's contact sticks (then one of its three off-diagonal pairs is
-    not), and its products are skipped: the same bits (a product with 0 gives +0 here)."""
+    not); with ``skip_zero_la`` (a constant: one thread a snake) its products are skipped where
+    it is 0, the same bits (a product with 0 gives +0 here). Lanes sharing a snake make them
+    always: the branch would split them (0.99x at 2,000 snakes on an H200)."""
     zero = wp.mat33(0.0)
     m1 = ll * s1 - zero * s1
     m2 = la * s1 - skew_mul(r1, aa) * s1
     m3 = zero * t1
     m4 = g1 @ aa * t1
-    if la[0, 1] != 0.0 or la[0, 2] != 0.0 or la[1, 2] != 0.0:
+    if not skip_zero_la or la[0, 1] != 0.0 or la[0, 2] != 0.0 or la[1, 2] != 0.0:
         al = wp.transpose(la)
         m1 = ll * s1 - skew_mul(r1, al) * s1
         m3 = g1 @ al * t1
@@ -279,15 +282,18 @@ def chain_gram(
     j_b: wp.array2d(dtype=wp.spatial_matrix),
     s: int,
     j: int,
+    skip_zero_la: bool,
 ):
-    """Diagonal block D_j and the block B_j coupling joint j-1 with j (through body j)."""
+    """Diagonal block D_j and the block B_j coupling joint j-1 with j (through body j);
+    ``skip_zero_la``: ``joint_gram``'s."""
     ra = j_ra[s, j]
     rb = j_rb[s, j]
     gj = j_g[s, j]
     j_d[s, j] = joint_gram(
-        ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, b_ll[s, j], b_la[s, j], b_aa[s, j]
+        ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, b_ll[s, j], b_la[s, j], b_aa[s, j], skip_zero_la
     ) + joint_gram(
-        rb, gj, -1.0, 1.0, rb, gj, -1.0, 1.0, b_ll[s, j + 1], b_la[s, j + 1], b_aa[s, j + 1]
+        rb, gj, -1.0, 1.0, rb, gj, -1.0, 1.0, b_ll[s, j + 1], b_la[s, j + 1], b_aa[s, j + 1],
+        skip_zero_la,
     )
     if j > 0:
         j_b[s, j] = joint_gram(
@@ -302,6 +308,7 @@ def chain_gram(
             b_ll[s, j],
             b_la[s, j],
             b_aa[s, j],
+            skip_zero_la,
         )
 
 
@@ -1375,7 +1382,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         # first)
                         for j in range(lane, n_joints, wp.static(lanes)):
                             if b_rel[s, j] + b_rel[s, j + 1] > 0:
-                                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j)
+                                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j,
+                                           wp.static(not coop))
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):

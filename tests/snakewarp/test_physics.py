@@ -399,7 +399,8 @@ def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
     """``joint_gram`` multiplies by skew matrices without their zeros (``skew_mul``,
     ``mul_skew_t``) and skips the products with ``la`` where it is 0 (no contact sticking): the
     same values as the plain matrix products it replaced, for bodies with and without a
-    sticking contact, levers with exact zeros among their components (the straight chain's)."""
+    sticking contact, levers with exact zeros among their components (the straight chain's);
+    and the lanes' build, which makes the ``la`` products always."""
     import warp as wp
 
     from snakewarp.physics import _kernels as k
@@ -414,7 +415,8 @@ def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
         aa = w[3 * i + 2]
         g1 = g[2 * i]
         g2 = g[2 * i + 1]
-        out[i, 0] = k.joint_gram(r1[i], g1, 1.0, -1.0, r2[i], g2, -1.0, 1.0, ll, la, aa)
+        out[i, 0] = k.joint_gram(r1[i], g1, 1.0, -1.0, r2[i], g2, -1.0, 1.0, ll, la, aa, True)
+        out[i, 2] = k.joint_gram(r1[i], g1, 1.0, -1.0, r2[i], g2, -1.0, 1.0, ll, la, aa, False)
         k1 = wp.skew(r1[i])
         k2 = wp.skew(r2[i])
         al = wp.transpose(la)
@@ -447,7 +449,7 @@ def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
     w[:, 0] = w[:, 0] @ np.swapaxes(w[:, 0], 1, 2)  # symmetric ll, aa
     w[:, 2] = w[:, 2] @ np.swapaxes(w[:, 2], 1, 2)
     w[::2, 1] = 0.0  # half the bodies without a sticking contact: la = 0
-    out = wp.zeros((n, 2), dtype=wp.spatial_matrix, device="cpu")
+    out = wp.zeros((n, 3), dtype=wp.spatial_matrix, device="cpu")
     wp.launch(both, dim=n, device="cpu", inputs=[
         wp.array(r1.astype(np.float32), dtype=wp.vec3, device="cpu"),
         wp.array(r2.astype(np.float32), dtype=wp.vec3, device="cpu"),
@@ -455,7 +457,7 @@ def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
         wp.array(w.reshape(3 * n, 3, 3).astype(np.float32), dtype=wp.mat33, device="cpu"),
         out])
     got = out.numpy()
-    assert np.array_equal(got[:, 0], got[:, 1])
+    assert np.array_equal(got[:, 0], got[:, 1]) and np.array_equal(got[:, 2], got[:, 1])
     assert np.count_nonzero(got[:, 0]) > 0.9 * got[:, 0].size
 
 
