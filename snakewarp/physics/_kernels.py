@@ -209,7 +209,7 @@ def joint_gram(
     ``la`` is 0 unless the body's contact sticks (then one of its three off-diagonal pairs is
     not); with ``skip_zero_la`` (a constant: one thread a snake) its products are skipped where
     it is 0, the same bits (a product with 0 gives +0 here). Lanes sharing a snake make them
-    always: the branch would split them (0.99x at 2,000 snakes on an H200)."""
+    always: the branch split them (0.99x at 2,000 snakes on an H200 with it)."""
     zero = wp.mat33(0.0)
     m1 = ll * s1 - zero * s1
     m2 = la * s1 - skew_mul(r1, aa) * s1
