@@ -35,6 +35,10 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.append(str(ROOT))  # bench.trees; a tree first on PYTHONPATH keeps its own snakewarp
+
+from bench.trees import tree_env  # noqa: E402
+
 LINE_TABLES = " -debug-info-kind=line-tables-only -dwarf-version=4"
 
 
@@ -77,8 +81,11 @@ def child(snakes: int, steps: int, info: str) -> None:
     tab = np.stack([base * rng.uniform(0.5, 1.2) for _ in range(snakes)]).astype(np.float32)
     simulate(tab[:, :steps], snake, threads=1)
     if not os.environ.get("CPU_LINES_UNDER_VALGRIND"):
+        import snakewarp
+
         obj = Path(next(iter(module.execs.values())).binary_path)  # the CPU launch's object
-        Path(info).write_text(json.dumps({"dir": str(obj.parent), "obj": str(obj)}))
+        Path(info).write_text(json.dumps({"dir": str(obj.parent), "obj": str(obj),
+                                          "snakewarp": snakewarp.__file__}))
 
 
 def self_costs(path: str) -> tuple[int, dict[int, int]]:
@@ -132,8 +139,7 @@ def python_lines(cpp: str) -> list[tuple[str, int, str]]:
 
 def profile(root: Path, snakes: int, steps: int) -> tuple[int, dict]:
     """(the kernel's instructions, {table: Counter}) for the tree at ``root``."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(root), str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
+    env = tree_env(root, ROOT)
     me = [sys.executable, str(Path(__file__).resolve()), "--child", "--snakes", str(snakes),
           "--steps", str(steps)]
     with tempfile.TemporaryDirectory() as tmp:
@@ -146,6 +152,8 @@ def profile(root: Path, snakes: int, steps: int) -> tuple[int, dict]:
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         start, costs = self_costs(cg)
         where = json.loads(Path(info).read_text())
+    if not Path(where["snakewarp"]).resolve().is_relative_to(root):
+        sys.exit(f"cpu_lines: the process for {root} imported {where['snakewarp']} instead")
     obj = where["obj"]
     cpp = glob.glob(f"{where['dir']}/*.cpp")[0]
     # the kernel's symbol sits at its offset in the object's text: the JIT keeps the layout

@@ -28,6 +28,10 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # bench.trees
+
+from bench.trees import tree_env  # noqa: E402
+
 #: lanes and build ("f" fast_math, "p" precise): the fast_math build (the default but in the
 #: twentieth and twenty-first sessions; the physics README compares its counts) at the launch
 #: shapes the GPU uses (``cuda_launch``: 1 lane per snake for large populations, 4-16 for
@@ -110,7 +114,7 @@ def tree_counts(tree: Path, ptxas: str, arch: int, variants: list[tuple]
                 ) -> dict[str, dict[str, int]]:
     """Each variant's counts for the tree at ``tree`` (compiled in a process of its own)."""
     with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, PYTHONPATH=f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+        env = tree_env(tree)
         run = subprocess.run([sys.executable, "-c", _COMPILE, tmp, json.dumps(variants),
                               str(arch)], check=False, capture_output=True, text=True,
                               env=env, cwd=tree)

@@ -16,7 +16,6 @@ same bits, else the largest difference of the centres (m) and how many snakes di
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -25,6 +24,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.append(str(ROOT))  # bench.trees; a tree first on PYTHONPATH keeps its own snakewarp
+
+from bench.trees import tree_env  # noqa: E402
+
 FIELDS = ("com", "energy_j", "max_penetration_m", "max_joint_excess_rad", "max_speed_m_s")
 
 
@@ -43,7 +46,9 @@ def emit(out: str, device: str, pop: int, steps: int, lanes: list[int], tables: 
     for n in lanes:
         r = simulate(tab if n == 1 else tab[: max(pop // 5, 1)], snake, device=device, lanes=n)
         res.update({f"{n}.{k}": getattr(r, k) for k in FIELDS})
-    np.savez(out, **res)
+    import snakewarp
+
+    np.savez(out, snakewarp=np.array(snakewarp.__file__), **res)
 
 
 def main() -> None:
@@ -65,8 +70,7 @@ def main() -> None:
         paths = {name: f"{tmp}/{name}.npz" for name in ("baseline", "this")}
         procs = []
         for name, root in (("baseline", args.baseline.resolve()), ("this", ROOT)):
-            env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-                [str(root), str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]))
+            env = tree_env(root, ROOT)
             procs.append(subprocess.Popen(
                 [sys.executable, str(Path(__file__).resolve()), "--emit", paths[name],
                  "--device", args.device, "--pop", str(args.pop), "--steps", str(args.steps),
@@ -74,6 +78,11 @@ def main() -> None:
         if any(p.wait() for p in procs):
             sys.exit("same_bits: a tree's simulation failed (its output is above)")
         base, this = np.load(paths["baseline"]), np.load(paths["this"])
+        for name, root, got in (("baseline", args.baseline.resolve(), base),
+                                ("this", ROOT, this)):
+            if not Path(str(got["snakewarp"])).resolve().is_relative_to(root):
+                sys.exit(f"same_bits: the {name} process imported {got['snakewarp']}, "
+                         f"not the snakewarp of {root}")
         print(f"# {args.device}: {args.pop} {args.tables} tables, {args.steps} control steps; "
               f"this tree against {args.baseline}")
         print("| lanes | snakes | same bits | snakes that differ | largest difference of the "
