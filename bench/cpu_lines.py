@@ -146,11 +146,14 @@ def profile(root: Path, snakes: int, steps: int) -> tuple[int, dict]:
         info = f"{tmp}/info.json"
         subprocess.run([*me, "--info", info], env=env, check=True, cwd=tmp)
         cg = f"{tmp}/callgrind.out"
-        subprocess.run(["valgrind", "--tool=callgrind", "--dump-instr=yes",
-                        f"--callgrind-out-file={cg}", *me, "--info", info],
-                       env=dict(env, CPU_LINES_UNDER_VALGRIND="1"), check=True, cwd=tmp,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        start, costs = self_costs(cg)
+        run = subprocess.run(["valgrind", "--tool=callgrind", "--dump-instr=yes",
+                              f"--callgrind-out-file={cg}", *me, "--info", info],
+                             env=dict(env, CPU_LINES_UNDER_VALGRIND="1"), cwd=tmp,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if run.returncode != 0:
+            sys.exit(f"cpu_lines: the run under valgrind for {root} failed:\n"
+                     f"{run.stderr[-3000:]}")
+        _, costs = self_costs(cg)
         where = json.loads(Path(info).read_text())
     if not Path(where["snakewarp"]).resolve().is_relative_to(root):
         sys.exit(f"cpu_lines: the process for {root} imported {where['snakewarp']} instead")
