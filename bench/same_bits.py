@@ -35,6 +35,7 @@ def emit(out: str, device: str, pop: int, steps: int, lanes: list[int], tables: 
     """Simulate with the ``snakewarp`` first on the path and save every field per lanes."""
     import warp as wp
 
+    import snakewarp
     from bench.throughput import TABLES
     from snakewarp.physics import simulate
     from snakewarp.snake import SnakeConfig
@@ -46,8 +47,6 @@ def emit(out: str, device: str, pop: int, steps: int, lanes: list[int], tables: 
     for n in lanes:
         r = simulate(tab if n == 1 else tab[: max(pop // 5, 1)], snake, device=device, lanes=n)
         res.update({f"{n}.{k}": getattr(r, k) for k in FIELDS})
-    import snakewarp
-
     np.savez(out, snakewarp=np.array(snakewarp.__file__), **res)
 
 

@@ -92,9 +92,8 @@ def cpu_row(tables: np.ndarray, snake: SnakeConfig, repeat: int, mujoco: bool) -
     wall = min(r[0] for r in rounds)
     cpu = min(r[1] for r in rounds)
     per_core = cpu / pop  # CPU seconds per snake-trial on one core
-    line = (f"{wall:8.2f} s/trial  {wall / pop * 1e3:7.2f} ms/snake "
-            f"{pop * snake.n_steps * snake.substeps / wall:10.3e} snake-substeps/s"
-            f"  {per_core * 1e3:6.1f} ms/snake/core ({cpu / wall:.2f} cores busy)")
+    line = (speed_columns(wall, pop, snake)
+            + f"  {per_core * 1e3:6.1f} ms/snake/core ({cpu / wall:.2f} cores busy)")
     if not mujoco:
         return line + "  | MuJoCo skipped"
     if isinstance(rounds[0][2], str):
@@ -109,24 +108,35 @@ def cpu_row(tables: np.ndarray, snake: SnakeConfig, repeat: int, mujoco: bool) -
     return line
 
 
-def mujoco_cpu_rate(snake: SnakeConfig) -> float | str:
-    """MuJoCo's steps per second on one core at a 1 ms step, or why it cannot run."""
+def speed_columns(wall: float, pop: int, snake: SnakeConfig) -> str:
+    """A row's speed: seconds per trial of the population, per snake, snake-substeps/s."""
+    return (f"{wall:8.2f} s/trial  {wall / pop * 1e3:7.2f} ms/snake "
+            f"{pop * snake.n_steps * snake.substeps / wall:10.3e} snake-substeps/s")
+
+
+def twin():
+    """``snakewarp.mujoco_twin``, or None where the ``mujoco`` package is not installed."""
     try:
         import mujoco  # noqa: F401
 
         from snakewarp import mujoco_twin
     except ImportError:
+        return None
+    return mujoco_twin
+
+
+def mujoco_cpu_rate(snake: SnakeConfig) -> float | str:
+    """MuJoCo's steps per second on one core at a 1 ms step, or why it cannot run."""
+    mujoco_twin = twin()
+    if mujoco_twin is None:
         return "mujoco not installed"
     return mujoco_twin.mujoco_cpu_steps_per_s(snake, timestep=0.001)
 
 
 def mujoco_columns(snake: SnakeConfig, tables: np.ndarray, device: str) -> str:
     """MuJoCo Warp's seconds per trial on ``device`` for the same tables, or why not."""
-    try:
-        import mujoco  # noqa: F401
-
-        from snakewarp import mujoco_twin
-    except ImportError:
+    mujoco_twin = twin()
+    if mujoco_twin is None:
         return "mujoco not installed"
     try:
         sec = mujoco_twin.mujoco_warp_seconds_per_trial(
@@ -187,12 +197,8 @@ def main() -> None:
                 print(f"{device:10s} pop {pop:6d}: " + cpu_row(
                     tables, snake, args.repeat, pop <= args.mujoco_max_pop), flush=True)
                 continue
-            wall, cpu = time_snakewarp(tables, snake, device)
-            sub = pop * snake.n_steps * snake.substeps
-            line = (
-                f"{device:10s} pop {pop:6d}: {wall:8.2f} s/trial  {wall / pop * 1e3:7.2f} ms/snake "
-                f"{sub / wall:10.3e} snake-substeps/s"
-            )
+            wall, _ = time_snakewarp(tables, snake, device)
+            line = f"{device:10s} pop {pop:6d}: " + speed_columns(wall, pop, snake)
             gpu = device.split("+")[0]  # a hybrid "cuda:N+cpu" is compared with its GPU
             mj = mujoco_columns(snake, tables, gpu) if pop <= args.mujoco_max_pop \
                 else "MuJoCo Warp skipped"
