@@ -2,6 +2,7 @@
 
     python bench/lanes.py [--device cuda:0] [--pops 200 1000 4000] [--lanes 1 2 4 8 16]
                           [--steps 180] [--fast-math | --precise]
+                          [--layouts auto snake interleaved]
 
 With one thread per snake, a small population leaves most of the GPU idle and a launch takes
 as long as one thread needs for one snake. ``simulate(..., lanes=k)`` lets ``k`` neighbouring
@@ -14,6 +15,10 @@ are bit-identical to ``lanes=1``: on a GPU, where the lanes really run at once, 
 barrier shows up there. ``auto`` marks what ``simulate`` picks by default (``cuda_launch``).
 Every variant is a compile of its own; they are built in parallel processes first. The GPU's
 default build (``SnakeConfig.fast_math``: the approximate one), or the other with ``--precise``.
+``--layouts`` times every shape in each scratch layout (``auto``: the one ``simulate`` picks,
+interleaved for one thread a snake and per snake for lanes; ``snake``: each snake's rows
+contiguous; ``interleaved``: stored [k, pop], the snakes side by side); the layout moves
+addresses only, so the results must stay the same bits.
 """
 
 from __future__ import annotations
@@ -34,12 +39,18 @@ from snakewarp.physics import simulate
 from snakewarp.snake import SnakeConfig
 
 
-def trial(tables: np.ndarray, snake: SnakeConfig, device: str, lanes: int, block: int):
-    """(wall seconds of one trial, the Rollout), after a one-step warm-up of the same shape."""
-    simulate(tables[:, :1], snake, device=device, lanes=lanes, block_dim=block)
-    t0 = time.perf_counter()
-    out = simulate(tables, snake, device=device, lanes=lanes, block_dim=block)
-    return time.perf_counter() - t0, out
+def trial(tables: np.ndarray, snake: SnakeConfig, device: str, lanes: int, block: int,
+          layout: str = "auto"):
+    """(wall seconds of one trial, the Rollout), after a one-step warm-up of the same shape, in
+    scratch ``layout`` (``_simulate._LAYOUT``)."""
+    sim._LAYOUT = layout
+    try:
+        simulate(tables[:, :1], snake, device=device, lanes=lanes, block_dim=block)
+        t0 = time.perf_counter()
+        out = simulate(tables, snake, device=device, lanes=lanes, block_dim=block)
+        return time.perf_counter() - t0, out
+    finally:
+        sim._LAYOUT = "auto"
 
 
 def shapes_for(pop: int, lanes: list[int], sms: int) -> list[tuple[int, int]]:
@@ -65,6 +76,8 @@ def main() -> None:
     ap.add_argument("--pops", nargs="+", type=int, default=[200, 1000, 4000])
     ap.add_argument("--lanes", nargs="+", type=int, default=[1, 2, 4, 8, 16])
     ap.add_argument("--steps", type=int, default=180)
+    ap.add_argument("--layouts", nargs="+", default=["auto"],
+                    choices=["auto", "snake", "interleaved"])
     add_precise_option(ap)
     args = ap.parse_args()
     import warp as wp
@@ -79,22 +92,23 @@ def main() -> None:
     print(f"# {dev.name}, {dev.sm_count} SMs; {args.steps} control steps x {snake.substeps} "
           f"substeps; {len(shapes)} variants compiled in {time.perf_counter() - t0:.0f} s; "
           f"warp {wp.__version__}; {'precise' if args.precise else 'fast_math'} build")
-    print("| pop | lanes | threads per block | s / trial | snake-substeps/s | vs lanes=1 | "
-          "bit-identical to lanes=1 |")
-    print("|---|---|---|---|---|---|---|")
+    print("| pop | lanes | threads per block | layout | s / trial | snake-substeps/s | "
+          "vs lanes=1 | bit-identical to lanes=1 |")
+    print("|---|---|---|---|---|---|---|---|")
     rng = np.random.default_rng(0)
     for pop in args.pops:
         tables = gait_tables(snake, pop, rng)
         auto = sim.cuda_launch(pop, dev.sm_count)
         base_s = base = None
         for k, block in shapes_for(pop, args.lanes, dev.sm_count):
-            sec, out = trial(tables, snake, args.device, k, block)
-            if base is None:
-                base_s, base = sec, out
-            rate = pop * args.steps * snake.substeps / sec
-            tag = " (auto)" if (k, block) == auto else ""
-            print(f"| {pop} | {k}{tag} | {block} | {sec:.3f} | {rate:.3g} | {base_s / sec:.2f}x | "
-                  f"{'yes' if same(out, base) else 'NO'} |", flush=True)
+            for layout in args.layouts if base is not None else ["auto"]:
+                sec, out = trial(tables, snake, args.device, k, block, layout)
+                if base is None:
+                    base_s, base = sec, out
+                rate = pop * args.steps * snake.substeps / sec
+                tag = " (auto)" if (k, block) == auto and layout == "auto" else ""
+                print(f"| {pop} | {k}{tag} | {block} | {layout} | {sec:.3f} | {rate:.3g} | "
+                      f"{base_s / sec:.2f}x | {'yes' if same(out, base) else 'NO'} |", flush=True)
 
 
 if __name__ == "__main__":
