@@ -188,6 +188,31 @@ def mul_skew_t(m: wp.mat33, r: wp.vec3) -> wp.mat33:
     ...
 
 
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const uint4* src = reinterpret_cast<const uint4*>(wp::address(a, s, j));
+wp::mat_t<6, 6, float> out;
+unsigned char* dst = reinterpret_cast<unsigned char*>(&out);
+for (int k = 0; k < 9; ++k) {
+    const uint4 w = src[k];
+    memcpy(dst + 16 * k, &w, 16);
+}
+return out;
+#else
+return *wp::address(a, s, j);
+#endif
+""")
+def load66(a: wp.array2d(dtype=wp.spatial_matrix), s: int, j: int) -> wp.spatial_matrix:
+    """``a[s, j]`` read on a GPU as nine 16-byte words instead of 36 floats (Warp widens only
+    the loads of 16-byte elements; words no use needs are not loaded), the same values. For
+    the solve's factors and couplings (``j_l``, ``j_x``) and the Gram blocks where the terms
+    and the active set read them; the recursion's loads of the masked blocks and the 6-vectors
+    stay scalar, where wider loads cost spills (physics README, "Wide loads"). The words are
+    aligned: every 6x6 scratch array is an allocation of its own and 144 bytes are nine
+    words, whatever the layout's strides (``_simulate.check_wide_aligned``)."""
+    ...
+
+
 @wp.func
 def joint_gram(
     r1: wp.vec3,
@@ -428,7 +453,7 @@ def couple(
     """Eliminate the already factored neighbour ``prev`` from a joint's block row: with
     X = L_prev^-1 ``coupling`` (kept in ``j_x[edge]``, the edge between the two), the block
     becomes dm - X^T X and the right-hand side rhs - X^T y_prev."""
-    xm = lower_solve_mat(j_l[s, prev], coupling)
+    xm = lower_solve_mat(load66(j_l, s, prev), coupling)
     j_x[s, edge] = xm
     return gram_minus(dm, xm), rhs - wp.transpose(xm) @ j_y[s, prev]
 
@@ -460,7 +485,7 @@ def back_solve(
     lam_nb: wp.spatial_vector,
 ) -> wp.spatial_vector:
     """lambda_j = L_j^-T (y_j - X_edge lambda_nb), the neighbour towards the middle known."""
-    lam = upper_solve(j_l[s, j], j_y[s, j] - j_x[s, edge] @ lam_nb)
+    lam = upper_solve(load66(j_l, s, j), j_y[s, j] - load66(j_x, s, edge) @ lam_nb)
     j_lam[s, j] = lam
     return lam
 
@@ -1399,16 +1424,16 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         for j in range(t_lo + lane, t_hi + 1, wp.static(lanes)):
                             m = j_mask[s, j]
                             f = j_fix[s, j]
-                            af = mul_servo(j_d[s, j], f, 0)
+                            af = mul_servo(load66(j_d, s, j), f, 0)
                             if j > 0:
-                                af = af + mul_servo(j_b[s, j], j_fix[s, j - 1], 1)
+                                af = af + mul_servo(load66(j_b, s, j), j_fix[s, j - 1], 1)
                                 if wp.static(store_masked):
                                     j_bm[s, j] = masked_coupling(j_b, j_mask, s, j)
                             if j < n_joints - 1:
-                                af = af + mul_servo(j_b[s, j + 1], j_fix[s, j + 1], 0)
+                                af = af + mul_servo(load66(j_b, s, j + 1), j_fix[s, j + 1], 0)
                             j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
                             if wp.static(store_masked):
-                                j_dm[s, j] = mask_sym(j_d[s, j], m)
+                                j_dm[s, j] = mask_sym(load66(j_d, s, j), m)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1467,7 +1492,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
                                                  wp.transpose(cb), dm, rhs)
                             factor(j_l, j_y, s, mid, dm, rhs)
-                            lam_mid = upper_solve(j_l[s, mid], j_y[s, mid])
+                            lam_mid = upper_solve(load66(j_l, s, mid), j_y[s, mid])
                             j_lam[s, mid] = lam_mid
                             peak = servo_peak(0.0, lam_mid, j_kind[s, mid])
                         if wp.static(coop):
@@ -1566,11 +1591,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 ang = j_ang[s, j]
                                 # the servo rows of J W J^T lambda: how far the solve moves each
                                 # angle
-                                dc = servo_rows(j_d[s, j], lam, 0)
+                                dc = servo_rows(load66(j_d, s, j), lam, 0)
                                 if j > 0:
-                                    dc = dc + servo_rows(j_b[s, j], j_lam[s, j - 1], 1)
+                                    dc = dc + servo_rows(load66(j_b, s, j), j_lam[s, j - 1], 1)
                                 if j < n_joints - 1:
-                                    dc = dc + servo_rows(j_b[s, j + 1], j_lam[s, j + 1], 0)
+                                    dc = dc + servo_rows(load66(j_b, s, j + 1), j_lam[s, j + 1], 0)
                                 for k in range(2):
                                     row = 4 + k
                                     if kind[k] == KIND_MOTOR:

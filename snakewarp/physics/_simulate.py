@@ -372,6 +372,16 @@ def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = True) -> 
                for k, t in scratch_layout(snake, lanes, store_masked))
 
 
+def check_wide_aligned(arrays: list[wp.array]) -> None:
+    """Raise unless every 6x6 array among ``arrays`` has its data and strides on 16-byte
+    words: the kernel reads them as such on a GPU (``_kernels.load66``); empty ones have none."""
+    for arr in arrays:
+        if arr.dtype == wp.spatial_matrix and arr.size and (
+                arr.ptr % 16 or any(t % 16 for t in arr.strides)):
+            raise RuntimeError(f"simulate: a 6x6 scratch array at {arr.ptr:#x} with strides "
+                               f"{arr.strides} is not on 16-byte words")
+
+
 def stores_masked_blocks(cpu: bool, lanes: int) -> bool:
     """Whether a launch on the CPU (``cpu``) or a GPU with ``lanes`` threads a snake runs the
     kernel that stores the masked blocks (``simulate_kernel``'s ``store_masked``; ``_MASKED``)."""
@@ -435,6 +445,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     d_lo = wp.array(np.ascontiguousarray(box_pad[:, 0]), dtype=wp.vec3, device=device)
     d_hi = wp.array(np.ascontiguousarray(box_pad[:, 1]), dtype=wp.vec3, device=device)
     scratch = [scratch_array((pop, k), t) for k, t in layout]
+    check_wide_aligned(scratch)
     d_com = z((pop, steps + 1), wp.vec3)
     d_segs = z((pop, steps + 1, n) if rec else (1, 1, 1), wp.vec3)
     d_energy = z((pop, steps + 1), float)

@@ -61,3 +61,32 @@ def test_cuda_build_options_reach_the_ptx(tmp_path, build, directive):
     assert directive in ptx
     if "shared_spills" in build:
         assert ".maxntid 32, 1, 1" in ptx and ".maxnreg" not in ptx
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
+def test_wide_loads_read_nine_words_on_the_gpu_and_the_element_on_the_cpu(tmp_path):
+    """``load66`` reads a 6x6 block as nine 16-byte loads in the GPU build (no scalar load
+    left), the same element as ``a[s, j]`` on the CPU, and a launch refuses 6x6 scratch that
+    is not on 16-byte words (``check_wide_aligned``) instead of reading it misaligned."""
+    import numpy as np
+
+    from snakewarp.physics._kernels import load66
+    from snakewarp.physics._simulate import check_wide_aligned
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def read(a: wp.array2d(dtype=wp.spatial_matrix), out: wp.array(dtype=wp.spatial_matrix)):
+        out[0] = load66(a, 1, 2)
+
+    wp.compile_aot_module(read.module, arch=90, module_dir=tmp_path, use_ptx=True)
+    ptx = "".join(p.read_text() for p in tmp_path.rglob("*.ptx"))
+    loads = [ln.split()[0] for ln in ptx.splitlines() if ln.strip().startswith("ld.global")]
+    assert len(loads) == 9 and all(".v4." in op for op in loads), loads
+    vals = np.arange(2 * 3 * 36, dtype=np.float32).reshape(2, 3, 6, 6)
+    a = wp.array(vals, dtype=wp.spatial_matrix, device="cpu")
+    out = wp.zeros(1, dtype=wp.spatial_matrix, device="cpu")
+    wp.launch(read, dim=1, inputs=[a, out], device="cpu")
+    assert np.array_equal(out.numpy()[0], vals[1, 2])
+    check_wide_aligned([a, a.transpose()])
+    off = wp.array(ptr=a.ptr + 4, dtype=wp.spatial_matrix, shape=(1, 3), device="cpu")
+    with pytest.raises(RuntimeError, match="16-byte words"):
+        check_wide_aligned([off])
