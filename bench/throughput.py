@@ -1,7 +1,7 @@
 """Throughput of snakewarp's physics: snake-substeps per second and seconds per trial.
 
     python bench/throughput.py [--devices cpu cuda:0] [--pops 200 2000 20000] [--steps 180]
-                               [--repeat 1]
+                               [--repeat 1] [--cpu-threads N]
 
 Prints one row per device and population: wall seconds for one trial of the whole population
 (compile excluded), seconds per trial per snake, snake-substeps/s, and, when the optional
@@ -10,7 +10,9 @@ timestep) and MuJoCo Warp (GPU) on the same model as ratios ``snakewarp speed / 
 The CPU ratio is per core: snakewarp's CPU time is divided over the cores it used. With
 ``--repeat N`` each row times N rounds, snakewarp then MuJoCo's CPU rate in turn, and reports
 the fastest of each (the least disturbed by other work on a shared machine) with the range of
-the rounds' per-core ratios beside; MuJoCo Warp is timed once.
+the rounds' per-core ratios beside; MuJoCo Warp is timed once. ``--cpu-threads 1`` runs
+snakewarp on one host thread, so that both engines are timed with one busy core (with every
+core busy, the cores share the last-level cache and the memory).
 Tables are random serpenoid sidewinding gaits (contacts and servos busy, like evolved gaits),
 or with ``--tables genotypes`` those of random genotypes of ``grammars/snake.bnf`` (ramped
 half-and-half, as a run's generation 0 and most of Fig. 5's populations: many bang-bang tables
@@ -81,13 +83,16 @@ def time_snakewarp(tables: np.ndarray, snake: SnakeConfig, device: str,
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def cpu_row(tables: np.ndarray, snake: SnakeConfig, repeat: int, mujoco: bool) -> str:
+def cpu_row(tables: np.ndarray, snake: SnakeConfig, repeat: int, mujoco: bool,
+            threads: int | None = None) -> str:
     """The CPU columns of a row: the fastest of ``repeat`` rounds of snakewarp (wall and CPU
-    seconds) and of MuJoCo's one-core rate, timed in turn, and the per-core ratio."""
+    seconds, on ``threads`` host threads, all cores by default) and of MuJoCo's one-core rate,
+    timed in turn, and the per-core ratio."""
     pop = len(tables)
     rounds = []
     for _ in range(repeat):
-        wall, cpu = time_snakewarp(tables, snake, "cpu")
+        wall, cpu = time_snakewarp(tables, snake, "cpu", **({"threads": threads} if threads
+                                                            else {}))
         rounds.append((wall, cpu, mujoco_cpu_rate(snake) if mujoco else None))
     wall = min(r[0] for r in rounds)
     cpu = min(r[1] for r in rounds)
@@ -177,6 +182,9 @@ def main() -> None:
                     help="skip the MuJoCo columns above this population (0: never run them)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="CPU rows: rounds of snakewarp and MuJoCo in turn, the fastest of each")
+    ap.add_argument("--cpu-threads", type=int, default=None,
+                    help="CPU rows: snakewarp's host threads (default: every core; 1 times "
+                    "both engines with one busy core, as MuJoCo's rate is)")
     args = ap.parse_args()
     import warp as wp
 
@@ -188,14 +196,15 @@ def main() -> None:
     print(
         f"snake: {snake.n_segments} spheres, {snake.substeps} substeps x {snake.n_steps} control "
         f"steps ({snake.dt_substep_s * 1e3:.2f} ms step, {snake.trial_s:.1f} s trial); "
-        f"{cores} CPU cores; {args.tables} tables"
+        f"{cores} CPU cores ({args.cpu_threads or cores} snakewarp threads); {args.tables} tables"
     )
     for device in devices:
         for pop in args.pops:
             tables = TABLES[args.tables](snake, pop, rng)
             if device == "cpu":
                 print(f"{device:10s} pop {pop:6d}: " + cpu_row(
-                    tables, snake, args.repeat, pop <= args.mujoco_max_pop), flush=True)
+                    tables, snake, args.repeat, pop <= args.mujoco_max_pop, args.cpu_threads),
+                    flush=True)
                 continue
             wall, _ = time_snakewarp(tables, snake, device)
             line = f"{device:10s} pop {pop:6d}: " + speed_columns(wall, pop, snake)

@@ -18,7 +18,7 @@ def test_cpu_row_takes_the_fastest_round_of_each(monkeypatch):
     rates = iter([1000.0, 4000.0, 2000.0])  # MuJoCo steps/s in the three rounds
     seconds = iter([(2.0, 4.0), (1.0, 3.0), (3.0, 6.0)])  # snakewarp (wall, CPU) per round
     monkeypatch.setattr(tp, "mujoco_cpu_rate", lambda snake: next(rates))
-    monkeypatch.setattr(tp, "time_snakewarp", lambda tables, snake, device: next(seconds))
+    monkeypatch.setattr(tp, "time_snakewarp", lambda tables, snake, device, **o: next(seconds))
     snake = SnakeConfig(n_steps=2)
     row = tp.cpu_row(np.zeros((2, 2, snake.n_joints, 2), np.float32), snake, 3, True)
     trial_steps = snake.trial_s / 0.001
@@ -33,7 +33,19 @@ def test_cpu_row_takes_the_fastest_round_of_each(monkeypatch):
 
 def test_cpu_row_says_why_mujoco_is_missing(monkeypatch):
     monkeypatch.setattr(tp, "mujoco_cpu_rate", lambda snake: "mujoco not installed")
-    monkeypatch.setattr(tp, "time_snakewarp", lambda tables, snake, device: (1.0, 1.0))
+    monkeypatch.setattr(tp, "time_snakewarp", lambda tables, snake, device, **o: (1.0, 1.0))
     snake = SnakeConfig(n_steps=2)
     row = tp.cpu_row(np.zeros((1, 2, snake.n_joints, 2), np.float32), snake, 1, True)
     assert row.endswith("| mujoco not installed")
+
+
+def test_cpu_row_runs_snakewarp_on_the_threads_asked_for(monkeypatch):
+    asked = []
+    monkeypatch.setattr(tp, "mujoco_cpu_rate", lambda snake: 1000.0)
+    monkeypatch.setattr(tp, "time_snakewarp",
+                        lambda tables, snake, device, **o: asked.append(o) or (1.0, 1.0))
+    snake = SnakeConfig(n_steps=2)
+    tables = np.zeros((1, 2, snake.n_joints, 2), np.float32)
+    tp.cpu_row(tables, snake, 1, True, threads=1)
+    tp.cpu_row(tables, snake, 1, True)
+    assert asked == [{"threads": 1}, {}]
