@@ -91,8 +91,7 @@ def cpu_row(tables: np.ndarray, snake: SnakeConfig, repeat: int, mujoco: bool,
     pop = len(tables)
     rounds = []
     for _ in range(repeat):
-        wall, cpu = time_snakewarp(tables, snake, "cpu", **({"threads": threads} if threads
-                                                            else {}))
+        wall, cpu = time_snakewarp(tables, snake, "cpu", threads=threads)
         rounds.append((wall, cpu, mujoco_cpu_rate(snake) if mujoco else None))
     wall = min(r[0] for r in rounds)
     cpu = min(r[1] for r in rounds)

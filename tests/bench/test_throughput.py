@@ -48,4 +48,4 @@ def test_cpu_row_runs_snakewarp_on_the_threads_asked_for(monkeypatch):
     tables = np.zeros((1, 2, snake.n_joints, 2), np.float32)
     tp.cpu_row(tables, snake, 1, True, threads=1)
     tp.cpu_row(tables, snake, 1, True)
-    assert asked == [{"threads": 1}, {}]
+    assert asked == [{"threads": 1}, {"threads": None}]  # None: simulate's every core
