@@ -51,13 +51,15 @@ def emit(out: str, device: str, pop: int, steps: int, lanes: list[int], tables: 
 
 
 def main() -> None:
+    from bench.throughput import add_tables_option
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", type=Path, help="directory of the tree to compare with")
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--pop", type=int, default=2000)
     ap.add_argument("--steps", type=int, default=60)
     ap.add_argument("--lanes", nargs="+", type=int, default=[1, 8, 16])
-    ap.add_argument("--tables", choices=("serpenoid", "genotypes"), default="serpenoid")
+    add_tables_option(ap)
     ap.add_argument("--emit", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.emit:
