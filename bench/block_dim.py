@@ -41,15 +41,17 @@ def candidates(pop: int, sm_count: int) -> list[int]:
 def precompile(shapes: list[tuple[int, int]], device: str, profile: bool = False,
                fast_math: bool = FAST_MATH, build: dict | None = None,
                wait: bool = True) -> list[subprocess.Popen]:
-    """Build every (lanes, block size) variant of the physics kernel (its profiling variant with
-    ``profile``, its ``fast_math`` build with ``fast_math``, ``simulate_kernel``'s CUDA build
-    options ``build``) at once, one process each; the processes (finished, unless ``wait`` is
-    false)."""
+    """Build every (lanes, block size) variant of the physics kernel that ``simulate`` launches
+    on a GPU (``kernel_options``; its profiling variant with ``profile``, its ``fast_math``
+    build with ``fast_math``, ``simulate_kernel``'s CUDA build options ``build`` on top) at
+    once, one process each; the processes (finished, unless ``wait`` is false)."""
     code = (
         "import sys, warp as wp; wp.config.quiet = True; "
-        "from snakewarp.physics._kernels import simulate_kernel; "
-        f"wp.load_module(simulate_kernel(int(sys.argv[1]), {profile}, {fast_math}, "
-        f"**{build or {}!r}).module, device='{device}', block_dim=int(sys.argv[2]))"
+        "from snakewarp.physics._simulate import kernel_options, simulate_kernel; "
+        "lanes = int(sys.argv[1]); "
+        f"wp.load_module(simulate_kernel(lanes, {profile}, {fast_math}, "
+        f"**(kernel_options(False, lanes) | {build or {}!r})).module, device='{device}', "
+        "block_dim=int(sys.argv[2]))"
     )
     procs = [subprocess.Popen([sys.executable, "-c", code, str(lanes), str(b)])
              for lanes, b in shapes]

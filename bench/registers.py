@@ -44,11 +44,13 @@ BUILDS = {"reg": "max_registers", "smem": "shared_spills"}
 #: run in the tree under test (its ``snakewarp`` first on sys.path): each variant's PTX path
 _COMPILE = """
 import inspect, json, sys, warp as wp
-from snakewarp.physics import _kernels as k
+from snakewarp.physics import _kernels as k, _simulate as sim
 out = {}
 for name, lanes, fast, build in json.loads(sys.argv[2]):
     opts = {"fast_math": fast} if "fast_math" in inspect.signature(k.simulate_kernel).parameters \\
         else {}
+    if hasattr(sim, "kernel_options"):  # as simulate launches it on a GPU
+        opts |= sim.kernel_options(False, lanes)
     kernel = k.simulate_kernel(lanes, **opts, **build)
     paths = wp.compile_aot_module(kernel.module, arch=int(sys.argv[3]), module_dir=sys.argv[1],
                                   use_ptx=True)

@@ -66,6 +66,7 @@ the row's multiplier limited to ``max_torque * h^2`` (an impulse of ``max_torque
 from __future__ import annotations
 
 import functools
+from typing import Any
 
 import warp as wp
 
@@ -213,6 +214,100 @@ def load66(a: wp.array2d(dtype=wp.spatial_matrix), s: int, j: int) -> wp.spatial
     ...
 
 
+#: a 3x3 block stored as 3x4 (a fourth, unused float a row): 48 bytes, three 16-byte words
+#: (the GPU builds' ``b_ll``, ``b_la``, ``b_aa``, ``j_g``; ``simulate_kernel``'s ``padded``)
+MAT34 = wp.types.matrix(shape=(3, 4), dtype=float)
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const uint4* src = reinterpret_cast<const uint4*>(wp::address(a, s, j));
+wp::mat_t<3, 3, float> out;
+for (int r = 0; r < 3; ++r) {
+    const uint4 w = src[r];
+    out.data[r][0] = __uint_as_float(w.x);
+    out.data[r][1] = __uint_as_float(w.y);
+    out.data[r][2] = __uint_as_float(w.z);
+}
+return out;
+#else
+const wp::mat_t<3, 4, float>& m = *wp::address(a, s, j);
+wp::mat_t<3, 3, float> out;
+for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+        out.data[r][c] = m.data[r][c];
+return out;
+#endif
+""")
+def load33(a: wp.array2d(dtype=MAT34), s: int, j: int) -> wp.mat33:
+    """The 3x3 block stored padded at ``a[s, j]``, read on a GPU as three 16-byte words
+    instead of nine floats (``simulate_kernel``'s ``padded``), the same values."""
+    ...
+
+
+@wp.func
+def load33(a: wp.array2d(dtype=wp.mat33), s: int, j: int) -> wp.mat33:  # noqa: F811 (overload)
+    """``a[s, j]``: the 3x3 blocks as the CPU stores them."""
+    return a[s, j]
+
+
+@wp.func
+def store33(a: wp.array2d(dtype=MAT34), s: int, j: int, m: wp.mat33):
+    """``m`` into the padded block ``a[s, j]`` (its fourth column 0)."""
+    a[s, j] = MAT34(m[0, 0], m[0, 1], m[0, 2], 0.0, m[1, 0], m[1, 1], m[1, 2], 0.0,
+                    m[2, 0], m[2, 1], m[2, 2], 0.0)
+
+
+@wp.func
+def store33(a: wp.array2d(dtype=wp.mat33), s: int, j: int, m: wp.mat33):  # noqa: F811
+    """``a[s, j] = m``."""
+    a[s, j] = m
+
+
+@wp.func
+def gram_left(
+    r1: wp.vec3,
+    g1: wp.mat33,
+    s1: float,
+    t1: float,
+    ll: wp.mat33,
+    la: wp.mat33,
+    aa: wp.mat33,
+    skip_zero_la: bool,
+):
+    """J1 W as its four 3x3 blocks (row-major), ``joint_gram``'s first half."""
+    zero = wp.mat33(0.0)
+    m1 = ll * s1 - zero * s1
+    m2 = la * s1 - skew_mul(r1, aa) * s1
+    m3 = zero * t1
+    m4 = g1 @ aa * t1
+    if not skip_zero_la or la[0, 1] != 0.0 or la[0, 2] != 0.0 or la[1, 2] != 0.0:
+        al = wp.transpose(la)
+        m1 = ll * s1 - skew_mul(r1, al) * s1
+        m3 = g1 @ al * t1
+    return m1, m2, m3, m4
+
+
+@wp.func
+def gram_right(
+    m1: wp.mat33, m2: wp.mat33, m3: wp.mat33, m4: wp.mat33, r2: wp.vec3, g2: wp.mat33,
+    s2: float, t2: float,
+) -> wp.spatial_matrix:
+    """(J1 W) J2^T from ``gram_left``'s blocks, ``joint_gram``'s second half."""
+    aa_out = m1 * s2 - mul_skew_t(m2, r2) * s2
+    ab = m2 @ wp.transpose(g2) * t2
+    ba = m3 * s2 - mul_skew_t(m4, r2) * s2
+    bb = m4 @ wp.transpose(g2) * t2
+    out = wp.spatial_matrix()
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = aa_out[r, c]
+            out[r, 3 + c] = ab[r, c]
+            out[3 + r, c] = ba[r, c]
+            out[3 + r, 3 + c] = bb[r, c]
+    return out
+
+
 @wp.func
 def joint_gram(
     r1: wp.vec3,
@@ -235,27 +330,8 @@ def joint_gram(
     not); with ``skip_zero_la`` (a constant: one thread a snake) its products are skipped where
     it is 0, the same bits (a product with 0 gives +0 here). Lanes sharing a snake make them
     always: the branch split them (0.99x at 2,000 snakes on an H200 with it)."""
-    zero = wp.mat33(0.0)
-    m1 = ll * s1 - zero * s1
-    m2 = la * s1 - skew_mul(r1, aa) * s1
-    m3 = zero * t1
-    m4 = g1 @ aa * t1
-    if not skip_zero_la or la[0, 1] != 0.0 or la[0, 2] != 0.0 or la[1, 2] != 0.0:
-        al = wp.transpose(la)
-        m1 = ll * s1 - skew_mul(r1, al) * s1
-        m3 = g1 @ al * t1
-    aa_out = m1 * s2 - mul_skew_t(m2, r2) * s2
-    ab = m2 @ wp.transpose(g2) * t2
-    ba = m3 * s2 - mul_skew_t(m4, r2) * s2
-    bb = m4 @ wp.transpose(g2) * t2
-    out = wp.spatial_matrix()
-    for r in range(3):
-        for c in range(3):
-            out[r, c] = aa_out[r, c]
-            out[r, 3 + c] = ab[r, c]
-            out[3 + r, c] = ba[r, c]
-            out[3 + r, 3 + c] = bb[r, c]
-    return out
+    m1, m2, m3, m4 = gram_left(r1, g1, s1, t1, ll, la, aa, skip_zero_la)
+    return gram_right(m1, m2, m3, m4, r2, g2, s2, t2)
 
 
 @wp.func
@@ -273,7 +349,7 @@ def joint_push(
 def body_push(
     j_ra: wp.array2d(dtype=wp.vec3),
     j_rb: wp.array2d(dtype=wp.vec3),
-    j_g: wp.array2d(dtype=wp.mat33),
+    j_g: wp.array2d(dtype=Any),
     j_lam: wp.array2d(dtype=wp.spatial_vector),
     s: int,
     i: int,
@@ -282,9 +358,9 @@ def body_push(
     """Sum of J^T lambda of the (up to two) joints of body i."""
     imp = wp.spatial_vector()
     if i > 0:
-        imp = imp + joint_push(j_rb[s, i - 1], j_g[s, i - 1], -1.0, 1.0, j_lam[s, i - 1])
+        imp = imp + joint_push(j_rb[s, i - 1], load33(j_g, s, i - 1), -1.0, 1.0, j_lam[s, i - 1])
     if i < n_joints:
-        imp = imp + joint_push(j_ra[s, i], j_g[s, i], 1.0, -1.0, j_lam[s, i])
+        imp = imp + joint_push(j_ra[s, i], load33(j_g, s, i), 1.0, -1.0, j_lam[s, i])
     return imp
 
 
@@ -299,42 +375,41 @@ def held_turn(la: wp.mat33, aa: wp.mat33, imp: wp.spatial_vector) -> wp.vec3:
 def chain_gram(
     j_ra: wp.array2d(dtype=wp.vec3),
     j_rb: wp.array2d(dtype=wp.vec3),
-    j_g: wp.array2d(dtype=wp.mat33),
-    b_ll: wp.array2d(dtype=wp.mat33),
-    b_la: wp.array2d(dtype=wp.mat33),
-    b_aa: wp.array2d(dtype=wp.mat33),
+    j_g: wp.array2d(dtype=Any),
+    b_ll: wp.array2d(dtype=Any),
+    b_la: wp.array2d(dtype=Any),
+    b_aa: wp.array2d(dtype=Any),
     j_d: wp.array2d(dtype=wp.spatial_matrix),
     j_b: wp.array2d(dtype=wp.spatial_matrix),
     s: int,
     j: int,
     skip_zero_la: bool,
+    carried: bool,
+    c1: wp.mat33,
+    c2: wp.mat33,
+    c3: wp.mat33,
+    c4: wp.mat33,
 ):
     """Diagonal block D_j and the block B_j coupling joint j-1 with j (through body j);
-    ``skip_zero_la``: ``joint_gram``'s."""
+    ``skip_zero_la``: ``joint_gram``'s. Returns J_{j,b} W_{j+1} (``gram_left``), with which
+    B_{j+1} begins: the call for joint j+1 right after this one passes it back as ``c1``..``c4``
+    with ``carried`` instead of computing it again (the same product, so the same bits)."""
     ra = j_ra[s, j]
     rb = j_rb[s, j]
-    gj = j_g[s, j]
-    j_d[s, j] = joint_gram(
-        ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, b_ll[s, j], b_la[s, j], b_aa[s, j], skip_zero_la
-    ) + joint_gram(
-        rb, gj, -1.0, 1.0, rb, gj, -1.0, 1.0, b_ll[s, j + 1], b_la[s, j + 1], b_aa[s, j + 1],
-        skip_zero_la,
-    )
+    gj = load33(j_g, s, j)
+    d_a = joint_gram(ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, load33(b_ll, s, j),
+                     load33(b_la, s, j), load33(b_aa, s, j), skip_zero_la)
+    n1, n2, n3, n4 = gram_left(rb, gj, -1.0, 1.0, load33(b_ll, s, j + 1),
+                               load33(b_la, s, j + 1), load33(b_aa, s, j + 1), skip_zero_la)
+    j_d[s, j] = d_a + gram_right(n1, n2, n3, n4, rb, gj, -1.0, 1.0)
     if j > 0:
-        j_b[s, j] = joint_gram(
-            j_rb[s, j - 1],
-            j_g[s, j - 1],
-            -1.0,
-            1.0,
-            ra,
-            gj,
-            1.0,
-            -1.0,
-            b_ll[s, j],
-            b_la[s, j],
-            b_aa[s, j],
-            skip_zero_la,
-        )
+        p1, p2, p3, p4 = c1, c2, c3, c4
+        if not carried:
+            p1, p2, p3, p4 = gram_left(j_rb[s, j - 1], load33(j_g, s, j - 1), -1.0, 1.0,
+                                       load33(b_ll, s, j), load33(b_la, s, j),
+                                       load33(b_aa, s, j), skip_zero_la)
+        j_b[s, j] = gram_right(p1, p2, p3, p4, ra, gj, 1.0, -1.0)
+    return n1, n2, n3, n4
 
 
 # The 6x6 helpers below loop over constant ranges and mask (``if p < k``) instead of looping
@@ -522,9 +597,9 @@ def servo_rows(m: wp.spatial_matrix, x: wp.spatial_vector, transpose: int) -> wp
 def held_inverse_mass(
     b_n: wp.array2d(dtype=wp.vec3),
     b_f: wp.array2d(dtype=float),
-    b_ll: wp.array2d(dtype=wp.mat33),
-    b_la: wp.array2d(dtype=wp.mat33),
-    b_aa: wp.array2d(dtype=wp.mat33),
+    b_ll: wp.array2d(dtype=Any),
+    b_la: wp.array2d(dtype=Any),
+    b_aa: wp.array2d(dtype=Any),
     s: int,
     i: int,
     radius: float,
@@ -550,9 +625,9 @@ def held_inverse_mass(
         ll = pt * (inv_m - inv_m * inv_m / w_tan)
         la = wp.skew(n * (-radius)) * (inv_m * inv_i / w_tan)
         aa = eye * inv_i - pt * (inv_i * inv_i * radius * radius / w_tan)
-    b_ll[s, i] = ll
-    b_la[s, i] = la
-    b_aa[s, i] = aa
+    store33(b_ll, s, i, ll)
+    store33(b_la, s, i, la)
+    store33(b_aa, s, i, aa)
 
 
 @wp.func
@@ -1068,7 +1143,8 @@ def tick(prof: wp.array2d(dtype=wp.int64), s: int, lane: int, phase: int, since:
 @functools.cache
 def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     audit: bool = False, max_registers: int = 0,
-                    shared_spills: int = 0, store_masked: bool = True) -> wp.Kernel:
+                    shared_spills: int = 0, store_masked: bool = True,
+                    padded: bool = False, carry_gram: bool = True) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -1110,22 +1186,30 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     and the CPU makes 3 % more instructions, so ``simulate`` turns it off for CUDA launches of
     one thread a snake only (``_simulate._MASKED``; physics README, "Masked blocks computed
     where they are used").
+    ``padded`` (what ``simulate`` runs on a GPU): the 3x3 blocks (``b_ll``, ``b_la``, ``b_aa``,
+    ``j_g``) stored as ``MAT34``, so that a GPU reads each as three 16-byte words
+    (``load33``): the same bits, 1.05x at 200 snakes on an H100, 1.01x at 2,000, 1.00x at
+    20,000; on the CPU it makes 1.4 % more instructions, so the CPU keeps ``wp.mat33``
+    (physics README, "Wide loads").
+    ``carry_gram`` (what the CPU runs): one thread a snake takes each joint's J W product for
+    the next joint's coupling block from ``chain_gram`` instead of computing it again (the same
+    bits, 2.0 % fewer CPU instructions); GPUs build without it, where the carried products
+    cost spills (ptxas: 1,108 -> 1,524 bytes of spill stores at 8 lanes, 1,012 -> 1,324 at one
+    thread a snake).
     """
     coop = lanes > 1
+    m33 = MAT34 if padded else wp.mat33
     suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "") + (
         "_audit" if audit else "") + (f"_reg{max_registers}" if max_registers else "") + (
         f"_smem{shared_spills}" if shared_spills else "") + (
-        "" if store_masked else "_unmasked")
+        "" if store_masked else "_unmasked") + ("_padded" if padded else "") + (
+        "" if carry_gram else "_nocarry")
     build = {}
     if max_registers:
         build["cuda_max_registers"] = max_registers
     if shared_spills:
         build.update(enable_cuda_smem_spilling=True, launch_bounds=-(-shared_spills // 32) * 32)
 
-    @wp.kernel(name=f"simulate_snakes_{lanes}{suffix}",
-               module="unique" if coop or profile or fast_math or audit or build
-               or not store_masked else None,
-               enable_backward=False, **build)
     def simulate_snakes(
         angles: wp.array4d(dtype=float),  # [pop, steps, joints, 2] desired angles (rad)
         dead: wp.array(dtype=int),  # [joints] 1 = actuators dead (limp)
@@ -1166,14 +1250,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         b_f: wp.array2d(dtype=float),  # held / sticking flags
         b_pen: wp.array2d(dtype=float),  # its depth
         b_ci: wp.array2d(dtype=int),  # its index in the contact list
-        b_ll: wp.array2d(dtype=wp.mat33),  # [pop, n_seg] inverse mass in the joint solve: linear,
-        b_la: wp.array2d(dtype=wp.mat33),  # linear-angular coupling,
-        b_aa: wp.array2d(dtype=wp.mat33),  # angular (``held_inverse_mass``)
+        b_ll: wp.array2d(dtype=m33),  # [pop, n_seg] inverse mass in the joint solve: linear,
+        b_la: wp.array2d(dtype=m33),  # linear-angular coupling,
+        b_aa: wp.array2d(dtype=m33),  # angular (``held_inverse_mass``)
         b_rel: wp.array2d(dtype=int),  # [pop, n_seg] 1 = its contact let go in this sweep
         # scratch of the chain solve [pop, joints]
         j_ra: wp.array2d(dtype=wp.vec3),  # attachment offsets of the joint's two bodies
         j_rb: wp.array2d(dtype=wp.vec3),
-        j_g: wp.array2d(dtype=wp.mat33),  # gradients of (twist, horizontal, vertical)
+        j_g: wp.array2d(dtype=m33),  # gradients of (twist, horizontal, vertical)
         j_d: wp.array2d(dtype=wp.spatial_matrix),
         j_b: wp.array2d(dtype=wp.spatial_matrix),
         j_l: wp.array2d(dtype=wp.spatial_matrix),  # Cholesky factors of the eliminated blocks
@@ -1361,11 +1445,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         j_ra[s, j] = ra
                         j_rb[s, j] = rb
                         # rows in the order of the constraint vector: twist, horizontal, vertical
-                        j_g[s, j] = wp.matrix_from_rows(
+                        store33(j_g, s, j, wp.matrix_from_rows(
                             wp.vec3(g[2, 0], g[2, 1], g[2, 2]),
                             wp.vec3(g[0, 0], g[0, 1], g[0, 2]),
                             wp.vec3(g[1, 0], g[1, 1], g[1, 2]),
-                        )
+                        ))
                         j_c[s, j] = c
                         j_mask[s, j] = mask
                         j_fix[s, j] = fix
@@ -1405,10 +1489,22 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     for sweep in range(sweeps):
                         # the blocks of the joints at bodies whose held contacts changed (all at
                         # first)
+                        # (with ``carry_gram``, J W of a joint is carried to the next one)
+                        jw1 = wp.mat33(0.0)
+                        jw2 = wp.mat33(0.0)
+                        jw3 = wp.mat33(0.0)
+                        jw4 = wp.mat33(0.0)
+                        done = int(-2)  # noqa: UP018 (a typed, mutable Warp local)
                         for j in range(lane, n_joints, wp.static(lanes)):
                             if b_rel[s, j] + b_rel[s, j + 1] > 0:
-                                chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j,
-                                           wp.static(not coop))
+                                if wp.static(carry_gram and not coop):
+                                    jw1, jw2, jw3, jw4 = chain_gram(
+                                        j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j,
+                                        True, done == j - 1, jw1, jw2, jw3, jw4)
+                                    done = j
+                                else:
+                                    chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j,
+                                               wp.static(not coop), False, jw1, jw2, jw3, jw4)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1665,7 +1761,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     turn = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
                     for i in range(lane, n_seg, wp.static(lanes)):
                         imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                        turn = wp.max(turn, wp.length(held_turn(b_la[s, i], b_aa[s, i], imp)))
+                        turn = wp.max(turn, wp.length(
+                            held_turn(load33(b_la, s, i), load33(b_aa, s, i), imp)))
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))  # every lane has read the sweep's peaks
                         lane_peak[s, lane] = turn
@@ -1687,10 +1784,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         if b_f[s, 2 * i] > 0.0:
                             ci = b_ci[s, 2 * i]
                             c_lam[s, ci] = c_lam[s, ci] + wp.max(-wp.dot(lin, b_n[s, 2 * i]), 0.0)
-                        la = b_la[s, i]
-                        dx_lin = b_ll[s, i] @ lin
+                        la = load33(b_la, s, i)
+                        dx_lin = load33(b_ll, s, i) @ lin
                         dx_ang = la @ ang_i
-                        dtheta = held_turn(la, b_aa[s, i], imp)
+                        dtheta = held_turn(la, load33(b_aa, s, i), imp)
                         xs[s, i] = xs[s, i] + dx_lin + dx_ang
                         qs[s, i] = rotate_by(qs[s, i], dtheta)
                         if newton == 1:  # a correction of the first step, not motion: the
@@ -1861,9 +1958,17 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
             torque[s, 0] = torque_worst
             torque[s, 1] = servo_over / wp.max(n_servo, 1.0)
 
+    # the 3x3 blocks' dtype is this call's (the signature's annotations are strings, evaluated
+    # with the closure's variables only, and the body never names ``m33``)
+    simulate_snakes.__annotations__.update(
+        dict.fromkeys(("b_ll", "b_la", "b_aa", "j_g"), wp.array2d(dtype=m33)))
+    kernel = wp.kernel(simulate_snakes, name=f"simulate_snakes_{lanes}{suffix}",
+                       module="unique" if coop or profile or fast_math or audit or build
+                       or not store_masked or padded or not carry_gram else None,
+                       enable_backward=False, **build)
     if fast_math:
-        wp.set_module_options({"fast_math": True}, module=simulate_snakes.module)
-    return simulate_snakes
+        wp.set_module_options({"fast_math": True}, module=kernel.module)
+    return kernel
 
 
 # the one-thread kernel is defined at import, in this module (``wp.compile_aot_module`` of it)

@@ -11,7 +11,7 @@ from typing import Literal
 import numpy as np
 import warp as wp
 
-from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, PHASES, simulate_kernel
+from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, MAT34, PHASES, simulate_kernel
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
 
@@ -348,17 +348,19 @@ def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Roll
                      for f in fields(Rollout)))
 
 
-def scratch_layout(snake: SnakeConfig, lanes: int,
-                   store_masked: bool = True) -> list[tuple[int, type]]:
+def scratch_layout(snake: SnakeConfig, lanes: int, store_masked: bool = True,
+                   padded: bool = False) -> list[tuple[int, type]]:
     """(columns per snake, Warp dtype) of each scratch array, in the kernel's argument order
-    (``simulate_kernel``'s ``store_masked``: whether the masked blocks get columns)."""
+    (``simulate_kernel``'s ``store_masked``: whether the masked blocks get columns;
+    ``padded``: the 3x3 blocks as ``MAT34``)."""
     n, J = snake.n_segments, snake.n_joints
     Jm = J if store_masked else 0
+    m33 = MAT34 if padded else wp.mat33
     cap = n * CONTACTS_PER_SEGMENT
     return [
         *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
         (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
-        *[(n, wp.mat33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, wp.mat33),
+        *[(n, m33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, m33),
         *[(J, wp.spatial_matrix)] * 4, *[(Jm, wp.spatial_matrix)] * 2,
         *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
         (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
@@ -366,20 +368,23 @@ def scratch_layout(snake: SnakeConfig, lanes: int,
     ]
 
 
-def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = True) -> int:
+def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = True,
+                  padded: bool = False) -> int:
     """Bytes of one snake's scratch arrays (``scratch_layout``)."""
     return sum(k * wp.types.type_size_in_bytes(t)
-               for k, t in scratch_layout(snake, lanes, store_masked))
+               for k, t in scratch_layout(snake, lanes, store_masked, padded))
 
 
 def check_wide_aligned(arrays: list[wp.array]) -> None:
-    """Raise unless every 6x6 array among ``arrays`` has its data and strides on 16-byte
-    words: the kernel reads them as such on a GPU (``_kernels.load66``); empty ones have none."""
+    """Raise unless every 6x6 and padded 3x3 array among ``arrays`` has its data and strides
+    on 16-byte words: the kernel reads them as such on a GPU (``_kernels.load66``,
+    ``load33``); empty ones have none."""
     for arr in arrays:
-        if arr.dtype == wp.spatial_matrix and arr.size and (
+        if arr.dtype in (wp.spatial_matrix, MAT34) and arr.size and (
                 arr.ptr % 16 or any(t % 16 for t in arr.strides)):
-            raise RuntimeError(f"simulate: a 6x6 scratch array at {arr.ptr:#x} with strides "
-                               f"{arr.strides} is not on 16-byte words")
+            raise RuntimeError(f"simulate: a {arr.dtype._shape_[0]}x{arr.dtype._shape_[1]} "
+                               f"scratch array at {arr.ptr:#x} with strides {arr.strides} is "
+                               "not on 16-byte words")
 
 
 def stores_masked_blocks(cpu: bool, lanes: int) -> bool:
@@ -388,6 +393,16 @@ def stores_masked_blocks(cpu: bool, lanes: int) -> bool:
     if _MASKED == "auto":
         return cpu or lanes > 1
     return _MASKED == "stored"
+
+
+def kernel_options(cpu: bool, lanes: int) -> dict[str, bool]:
+    """``simulate_kernel``'s ``store_masked``, ``padded`` and ``carry_gram`` for a launch on
+    the CPU (``cpu``) or a GPU with ``lanes`` threads a snake: the masked blocks as
+    ``stores_masked_blocks`` says, the 3x3 blocks padded and the Gram products not carried
+    on GPUs (each the same bits; 1.05x at 200 snakes on an H100, and fewer spills), the
+    other way round on the CPU (1.4 % and 2.0 % fewer instructions)."""
+    return {"store_masked": stores_masked_blocks(cpu, lanes), "padded": not cpu,
+            "carry_gram": cpu}
 
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
@@ -410,9 +425,8 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         lanes, block_dim = cuda_launch(pop, dev.sm_count, lanes)
     else:
         lanes = lanes or 1
-    store_masked = stores_masked_blocks(dev.is_cpu, lanes)
-    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit,
-                             store_masked=store_masked)
+    opts = kernel_options(dev.is_cpu, lanes)
+    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit, **opts)
     _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
 
@@ -434,9 +448,10 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         return z(shape, dtype)
 
     J = snake.n_joints
-    layout = scratch_layout(snake, lanes, store_masked)
+    blocks = {"store_masked": opts["store_masked"], "padded": opts["padded"]}
+    layout = scratch_layout(snake, lanes, **blocks)
     prof_cols = len(PHASES) + 2 + steps * snake.substeps  # int64 counters of the profiled kernel
-    per_snake = scratch_bytes(snake, lanes, store_masked) + steps * J * 2 * 4 + (
+    per_snake = scratch_bytes(snake, lanes, **blocks) + steps * J * 2 * 4 + (
         (steps + 1) * (12 * (n if rec else 0) + 12 + 4) + 20) + (8 * prof_cols if profile else 0)
     _check_fits(pop, per_snake, device)
     a = np.ascontiguousarray(a, dtype=np.float32)

@@ -12,10 +12,10 @@ import warp as wp
 @pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
 @pytest.mark.parametrize(("lanes", "audit"), [(1, False), (16, False), (16, True)])
 def test_physics_kernels_compile_for_sm90(tmp_path, lanes, audit):
-    from snakewarp.physics._kernels import simulate_kernel
+    from snakewarp.physics._simulate import kernel_options, simulate_kernel
 
-    paths = wp.compile_aot_module(simulate_kernel(lanes, audit=audit).module, arch=90,
-                                  module_dir=tmp_path)
+    kernel = simulate_kernel(lanes, audit=audit, **kernel_options(False, lanes))  # as GPUs run it
+    paths = wp.compile_aot_module(kernel.module, arch=90, module_dir=tmp_path)
     assert paths and all(p.exists() and p.stat().st_size > 0 for p in paths)
 
 
@@ -23,16 +23,17 @@ def test_physics_kernels_compile_for_sm90(tmp_path, lanes, audit):
 def test_fast_math_reaches_the_gpu_build_only(tmp_path):
     """``SnakeConfig.fast_math`` compiles the GPU kernel with approximate square roots (the
     precise build has only ``sqrt.rn``); on the CPU it changes nothing. The kernel is the one a
-    CUDA launch of one thread a snake runs (the masked blocks computed where they are used,
-    ``_simulate._MASKED``), whose products of masks are rounded on their own (``mask_mul``)."""
+    CUDA launch of one thread a snake runs (``_simulate.kernel_options``: the masked blocks
+    computed where they are used, whose products of masks are rounded on their own,
+    ``mask_mul``)."""
     import numpy as np
 
     from snakewarp.gaits import sidewinding
     from snakewarp.physics import simulate
-    from snakewarp.physics._kernels import simulate_kernel
+    from snakewarp.physics._simulate import kernel_options, simulate_kernel
     from snakewarp.snake import SnakeConfig
 
-    wp.compile_aot_module(simulate_kernel(1, fast_math=True, store_masked=False).module,
+    wp.compile_aot_module(simulate_kernel(1, fast_math=True, **kernel_options(False, 1)).module,
                           arch=90, module_dir=tmp_path, use_ptx=True)
     ptx = b"".join(p.read_bytes() for p in tmp_path.rglob("*.ptx"))
     assert b"sqrt.approx" in ptx and b"sqrt.rn" not in ptx and b"mul.rn.ftz.f32" in ptx
@@ -64,29 +65,49 @@ def test_cuda_build_options_reach_the_ptx(tmp_path, build, directive):
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
-def test_wide_loads_read_nine_words_on_the_gpu_and_the_element_on_the_cpu(tmp_path):
+def test_wide_loads_read_whole_words_on_the_gpu_and_the_element_on_the_cpu(tmp_path):
     """``load66`` reads a 6x6 block as nine 16-byte loads in the GPU build (no scalar load
-    left), the same element as ``a[s, j]`` on the CPU, and a launch refuses 6x6 scratch that
-    is not on 16-byte words (``check_wide_aligned``) instead of reading it misaligned."""
+    left), ``load33`` a padded 3x3 block (``MAT34``) as three, both the same element as
+    ``a[s, j]`` on the CPU (``load33`` of a plain ``mat33`` array too), and a launch refuses
+    such scratch that is not on 16-byte words (``check_wide_aligned``) instead of reading it
+    misaligned."""
     import numpy as np
 
-    from snakewarp.physics._kernels import load66
+    from snakewarp.physics._kernels import MAT34, load33, load66
     from snakewarp.physics._simulate import check_wide_aligned
 
     @wp.kernel(module="unique", enable_backward=False)
     def read(a: wp.array2d(dtype=wp.spatial_matrix), out: wp.array(dtype=wp.spatial_matrix)):
         out[0] = load66(a, 1, 2)
 
-    wp.compile_aot_module(read.module, arch=90, module_dir=tmp_path, use_ptx=True)
-    ptx = "".join(p.read_text() for p in tmp_path.rglob("*.ptx"))
-    loads = [ln.split()[0] for ln in ptx.splitlines() if ln.strip().startswith("ld.global")]
-    assert len(loads) == 9 and all(".v4." in op for op in loads), loads
+    @wp.kernel(module="unique", enable_backward=False)
+    def read33(a: wp.array2d(dtype=MAT34), out: wp.array(dtype=wp.mat33)):
+        out[0] = load33(a, 1, 2)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def read33_plain(a: wp.array2d(dtype=wp.mat33), out: wp.array(dtype=wp.mat33)):
+        out[0] = load33(a, 1, 2)
+
+    for kernel, words in [(read, 9), (read33, 3)]:
+        wp.compile_aot_module(kernel.module, arch=90, module_dir=tmp_path / kernel.key,
+                              use_ptx=True)
+        ptx = "".join(p.read_text() for p in (tmp_path / kernel.key).rglob("*.ptx"))
+        loads = [ln.split()[0] for ln in ptx.splitlines() if ln.strip().startswith("ld.global")]
+        assert len(loads) == words and all(".v4." in op for op in loads), loads
     vals = np.arange(2 * 3 * 36, dtype=np.float32).reshape(2, 3, 6, 6)
     a = wp.array(vals, dtype=wp.spatial_matrix, device="cpu")
     out = wp.zeros(1, dtype=wp.spatial_matrix, device="cpu")
     wp.launch(read, dim=1, inputs=[a, out], device="cpu")
     assert np.array_equal(out.numpy()[0], vals[1, 2])
-    check_wide_aligned([a, a.transpose()])
-    off = wp.array(ptr=a.ptr + 4, dtype=wp.spatial_matrix, shape=(1, 3), device="cpu")
-    with pytest.raises(RuntimeError, match="16-byte words"):
-        check_wide_aligned([off])
+    vals34 = np.arange(2 * 3 * 12, dtype=np.float32).reshape(2, 3, 3, 4)
+    a34 = wp.array(vals34, dtype=MAT34, device="cpu")
+    plain = wp.array(np.ascontiguousarray(vals34[..., :3]), dtype=wp.mat33, device="cpu")
+    for kernel, arr in [(read33, a34), (read33_plain, plain)]:
+        out = wp.zeros(1, dtype=wp.mat33, device="cpu")
+        wp.launch(kernel, dim=1, inputs=[arr, out], device="cpu")
+        assert np.array_equal(out.numpy()[0], vals34[1, 2, :, :3])
+    check_wide_aligned([a, a.transpose(), a34, a34.transpose(), plain])
+    for dtype in (wp.spatial_matrix, MAT34):
+        off = wp.array(ptr=a.ptr + 4, dtype=dtype, shape=(1, 3), device="cpu")
+        with pytest.raises(RuntimeError, match="16-byte words"):
+            check_wide_aligned([off])

@@ -395,6 +395,28 @@ def test_masked_blocks_computed_where_used_give_the_same_result(monkeypatch):
             [(True, 1), (True, 16), (False, 1), (False, 8)]] == [True, True, False, True]
 
 
+def test_the_gpu_build_gives_the_cpu_result(monkeypatch):
+    """The kernels ``simulate`` builds for a GPU (``kernel_options``: the 3x3 blocks padded to
+    3x4, which GPUs read as three 16-byte words; the Gram products not carried from joint to
+    joint; with one thread a snake the masked blocks computed where they are used), run on the
+    CPU, compute the CPU build's bits, on tables that make the held contacts and the active
+    set change (bang-bang, random, non-finite; boxes; a dead joint)."""
+    import snakewarp.physics._simulate as sim
+
+    snake = SnakeConfig(n_steps=20)
+    tab = _extreme_tables(snake, np.random.default_rng(7), 4)
+    scene = Scene.challenging(snake, 0)
+    cpu = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
+    options = sim.kernel_options
+    monkeypatch.setattr(sim, "kernel_options", lambda _cpu, lanes: options(False, lanes))
+    gpu = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
+    assert np.array_equal(cpu.segments, gpu.segments)
+    assert options(True, 1) == {"store_masked": True, "padded": False, "carry_gram": True}
+    assert options(False, 1) == {"store_masked": False, "padded": True, "carry_gram": False}
+    extra = (3 * snake.n_segments + snake.n_joints) * 12  # a fourth float a row
+    assert sim.scratch_bytes(snake, 1, padded=True) == sim.scratch_bytes(snake, 1) + extra
+
+
 def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
     """``joint_gram`` multiplies by skew matrices without their zeros (``skew_mul``,
     ``mul_skew_t``) and skips the products with ``la`` where it is 0 (no contact sticking): the
@@ -459,6 +481,54 @@ def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
     got = out.numpy()
     assert np.array_equal(got[:, 0], got[:, 1]) and np.array_equal(got[:, 2], got[:, 1])
     assert np.count_nonzero(got[:, 0]) > 0.9 * got[:, 0].size
+
+
+def test_chain_gram_carries_j_w_to_the_next_joint_with_the_same_bits():
+    """``chain_gram`` returns J_{j,b} W_{j+1}, which the call for joint j+1 right after it takes
+    (``carried``) instead of computing it again for B_{j+1}: the same blocks D_j, B_j as with
+    every joint's products computed on its own, for bodies with and without a sticking
+    contact."""
+    import warp as wp
+
+    from snakewarp.physics import _kernels as k
+
+    @wp.kernel(enable_backward=False)
+    def grams(ra: wp.array2d(dtype=wp.vec3), rb: wp.array2d(dtype=wp.vec3),
+              g: wp.array2d(dtype=wp.mat33), ll: wp.array2d(dtype=wp.mat33),
+              la: wp.array2d(dtype=wp.mat33), aa: wp.array2d(dtype=wp.mat33),
+              d: wp.array2d(dtype=wp.spatial_matrix), b: wp.array2d(dtype=wp.spatial_matrix),
+              n_joints: int):
+        s = wp.tid()  # row 0 carries, row 1 computes every product
+        c1 = wp.mat33(0.0)
+        c2 = wp.mat33(0.0)
+        c3 = wp.mat33(0.0)
+        c4 = wp.mat33(0.0)
+        for j in range(n_joints):
+            c1, c2, c3, c4 = k.chain_gram(ra, rb, g, ll, la, aa, d, b, s, j, True,
+                                          s == 0 and j > 0, c1, c2, c3, c4)
+
+    rng = np.random.default_rng(4)
+    n_joints = 14
+
+    def rows(shape, scale=1.0):
+        one = (rng.normal(size=shape) * scale).astype(np.float32)
+        return np.stack([one, one])
+
+    w = rng.normal(size=(3, n_joints + 1, 3, 3))
+    w[0] = w[0] @ np.swapaxes(w[0], 1, 2)
+    w[2] = w[2] @ np.swapaxes(w[2], 1, 2)
+    w[1, ::2] = 0.0  # bodies without a sticking contact
+    arrays = [wp.array(rows((n_joints, 3), 0.025), dtype=wp.vec3, device="cpu"),
+              wp.array(rows((n_joints, 3), 0.025), dtype=wp.vec3, device="cpu"),
+              wp.array(rows((n_joints, 3, 3)), dtype=wp.mat33, device="cpu")]
+    arrays += [wp.array(np.stack([w[q], w[q]]).astype(np.float32), dtype=wp.mat33, device="cpu")
+               for q in range(3)]
+    d = wp.zeros((2, n_joints), dtype=wp.spatial_matrix, device="cpu")
+    b = wp.zeros((2, n_joints), dtype=wp.spatial_matrix, device="cpu")
+    wp.launch(grams, dim=2, device="cpu", inputs=[*arrays, d, b, n_joints])
+    d, b = d.numpy(), b.numpy()
+    assert np.array_equal(d[0], d[1]) and np.array_equal(b[0], b[1])
+    assert np.count_nonzero(b[0, 1:]) > 0.9 * b[0, 1:].size
 
 
 @pytest.mark.parametrize("lanes", [2, 16])
