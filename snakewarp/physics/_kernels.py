@@ -881,11 +881,18 @@ def mask_mul(a: float, b: float) -> float:
 def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
     """Keep rows/columns with m = 1, make the others identity rows. Kept rows get a compliance
     of COMPLIANCE times their diagonal, so that a chain held by many contacts (more rows than
-    free coordinates) still has a unique, bounded solution."""
+    free coordinates) still has a unique, bounded solution. Only the servo rows (4, 5) are
+    ever masked (the attachment and twist rows are always kept), and a product with a mask of
+    1 is the factor itself, so only the servo rows' and columns' products are made."""
     out = wp.spatial_matrix()
     for r in range(6):
         for c in range(6):
-            out[r, c] = mask_mul(mask_mul(d[r, c], m[r]), m[c])
+            v = d[r, c]
+            if r >= 4:
+                v = mask_mul(v, m[r])
+            if c >= 4:
+                v = mask_mul(v, m[c])
+            out[r, c] = v
         out[r, r] = out[r, r] * (1.0 + COMPLIANCE) + (1.0 - m[r])
     return out
 
@@ -897,14 +904,20 @@ def masked_coupling(
     s: int,
     j: int,
 ) -> wp.spatial_matrix:
-    """B_j (joint j-1 with j) with the active rows of both joints only."""
+    """B_j (joint j-1 with j) with the active rows of both joints only (the servo rows' and
+    columns' products, as ``mask_sym``)."""
     bm = j_b[s, j]
     mr = j_mask[s, j - 1]
     mc = j_mask[s, j]
     out = wp.spatial_matrix()
     for r in range(6):
         for c in range(6):
-            out[r, c] = mask_mul(mask_mul(bm[r, c], mr[r]), mc[c])
+            v = bm[r, c]
+            if r >= 4:
+                v = mask_mul(v, mr[r])
+            if c >= 4:
+                v = mask_mul(v, mc[c])
+            out[r, c] = v
     return out
 
 

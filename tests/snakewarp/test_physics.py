@@ -417,6 +417,45 @@ def test_the_gpu_build_gives_the_cpu_result(monkeypatch):
     assert sim.scratch_bytes(snake, 1, padded=True) == sim.scratch_bytes(snake, 1) + extra
 
 
+def test_masked_blocks_multiply_only_the_servo_rows_and_keep_the_bits():
+    """``mask_sym`` and ``masked_coupling`` make only the servo rows' and columns' products
+    (rows 4, 5: the attachment and twist rows are never masked): bit for bit the blocks with
+    every row and column multiplied by its mask, masked diagonals made identity rows."""
+    import warp as wp
+
+    from snakewarp.physics import _kernels as k
+
+    @wp.kernel(enable_backward=False)
+    def masked(d: wp.array(dtype=wp.spatial_matrix), b: wp.array2d(dtype=wp.spatial_matrix),
+               m: wp.array2d(dtype=wp.spatial_vector), out: wp.array2d(dtype=wp.spatial_matrix)):
+        i = wp.tid()
+        out[i, 0] = k.mask_sym(d[i], m[i, 1])
+        out[i, 1] = k.masked_coupling(b, m, i, 1)
+
+    rng = np.random.default_rng(11)
+    n = 32
+    d = rng.normal(size=(n, 6, 6)).astype(np.float32)
+    d[:, 4, :2] = 0.0  # exact zeros (their signs kept)
+    d[:, :2, 5] = -0.0
+    b = np.stack([np.zeros_like(d), rng.normal(size=(n, 6, 6)).astype(np.float32)], axis=1)
+    m = np.ones((n, 2, 6), np.float32)
+    m[:, :, 4:] = rng.integers(0, 2, size=(n, 2, 2))
+    out = wp.zeros((n, 2), dtype=wp.spatial_matrix, device="cpu")
+    wp.launch(masked, dim=n, device="cpu", inputs=[
+        wp.array(d, dtype=wp.spatial_matrix, device="cpu"),
+        wp.array(b, dtype=wp.spatial_matrix, device="cpu"),
+        wp.array(m, dtype=wp.spatial_vector, device="cpu"), out])
+    got = out.numpy()
+    sym = d * m[:, 1, :, None] * m[:, 1, None, :]
+    eye = np.arange(6)
+    sym[:, eye, eye] = (sym[:, eye, eye] * (np.float32(1.0) + np.float32(k.COMPLIANCE))
+                        + (np.float32(1.0) - m[:, 1]))
+    coupling = b[:, 1] * m[:, 0, :, None] * m[:, 1, None, :]
+    assert np.array_equal(got[:, 0].view(np.uint32), sym.view(np.uint32))
+    assert np.array_equal(got[:, 1].view(np.uint32), coupling.view(np.uint32))
+    assert 0 < np.count_nonzero(m[:, :, 4:] == 0) < m[:, :, 4:].size
+
+
 def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
     """``joint_gram`` multiplies by skew matrices without their zeros (``skew_mul``,
     ``mul_skew_t``) and skips the products with ``la`` where it is 0 (no contact sticking): the
