@@ -878,21 +878,31 @@ def mask_mul(a: float, b: float) -> float:
 
 
 @wp.func
-def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
-    """Keep rows/columns with m = 1, make the others identity rows. Kept rows get a compliance
-    of COMPLIANCE times their diagonal, so that a chain held by many contacts (more rows than
-    free coordinates) still has a unique, bounded solution. Only the servo rows (4, 5) are
-    ever masked (the attachment and twist rows are always kept), and a product with a mask of
-    1 is the factor itself, so only the servo rows' and columns' products are made."""
+def mask_rows_cols(d: wp.spatial_matrix, mr: wp.spatial_vector,
+                   mc: wp.spatial_vector) -> wp.spatial_matrix:
+    """``d`` with row r times ``mr[r]`` and column c times ``mc[c]`` (masks of 0 or 1). Only
+    the servo rows (4, 5) are ever masked (the attachment and twist rows are always kept), and
+    a product with a mask of 1 is the factor itself, so only the servo rows' and columns'
+    products are made: the same bits as all 72."""
     out = wp.spatial_matrix()
     for r in range(6):
         for c in range(6):
             v = d[r, c]
             if r >= 4:
-                v = mask_mul(v, m[r])
+                v = mask_mul(v, mr[r])
             if c >= 4:
-                v = mask_mul(v, m[c])
+                v = mask_mul(v, mc[c])
             out[r, c] = v
+    return out
+
+
+@wp.func
+def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
+    """Keep rows/columns with m = 1, make the others identity rows. Kept rows get a compliance
+    of COMPLIANCE times their diagonal, so that a chain held by many contacts (more rows than
+    free coordinates) still has a unique, bounded solution."""
+    out = mask_rows_cols(d, m, m)
+    for r in range(6):
         out[r, r] = out[r, r] * (1.0 + COMPLIANCE) + (1.0 - m[r])
     return out
 
@@ -904,21 +914,8 @@ def masked_coupling(
     s: int,
     j: int,
 ) -> wp.spatial_matrix:
-    """B_j (joint j-1 with j) with the active rows of both joints only (the servo rows' and
-    columns' products, as ``mask_sym``)."""
-    bm = j_b[s, j]
-    mr = j_mask[s, j - 1]
-    mc = j_mask[s, j]
-    out = wp.spatial_matrix()
-    for r in range(6):
-        for c in range(6):
-            v = bm[r, c]
-            if r >= 4:
-                v = mask_mul(v, mr[r])
-            if c >= 4:
-                v = mask_mul(v, mc[c])
-            out[r, c] = v
-    return out
+    """B_j (joint j-1 with j) with the active rows of both joints only."""
+    return mask_rows_cols(j_b[s, j], j_mask[s, j - 1], j_mask[s, j])
 
 
 @wp.func
