@@ -1198,9 +1198,9 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     where they are used").
     ``padded`` (what ``simulate`` runs on a GPU): the 3x3 blocks (``b_ll``, ``b_la``, ``b_aa``,
     ``j_g``) stored as ``MAT34``, so that a GPU reads each as three 16-byte words
-    (``load33``): the same bits, 1.05x at 200 snakes on an H100, 1.01x at 2,000, 1.00x at
-    20,000; on the CPU it makes 1.4 % more instructions, so the CPU keeps ``wp.mat33``
-    (physics README, "Wide loads").
+    (``load33``): the same bits, 1.04-1.05x at 200 snakes on an H100, 1.01x at 2,000,
+    0.99-1.00x at 20,000; on the CPU it makes 1.4 % more instructions, so the CPU keeps
+    ``wp.mat33`` (physics README, "Wide loads").
     ``carry_gram`` (what the CPU runs): one thread a snake takes each joint's J W product for
     the next joint's coupling block from ``chain_gram`` instead of computing it again (the same
     bits, 2.0 % fewer CPU instructions); GPUs build without it, where the carried products
