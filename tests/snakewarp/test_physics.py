@@ -374,45 +374,38 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
     assert np.array_equal(contiguous.segments, transposed.segments)
 
 
-def test_masked_blocks_computed_where_used_give_the_same_result(monkeypatch):
-    """The build that computes each joint's masked blocks in the recursion instead of loading
-    what the terms phase stored (``simulate_kernel(store_masked=False)``): the same operations
-    on the same values, so the same bits. Tables that make the active set and the
-    held contacts change in every sweep (bang-bang, random, non-finite; boxes; a dead joint).
-    The default (``_MASKED = "auto"``) computes them on GPUs at one thread a snake only."""
+def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
+    """The kernel variants that give the same bits by construction, run on the CPU against its
+    own build: the masked blocks computed in the recursion instead of loading what the terms
+    phase stored (``simulate_kernel(store_masked=False)``, ``_MASKED``; the same operations on
+    the same values), and the kernels ``simulate`` builds for a GPU (``kernel_options``: the
+    3x3 blocks padded to 3x4, which GPUs read as three 16-byte words; the Gram products not
+    carried from joint to joint; with one thread a snake the masked blocks computed). Tables
+    that make the held contacts and the active set change in every sweep (bang-bang, random,
+    non-finite; boxes; a dead joint)."""
     import snakewarp.physics._simulate as sim
 
     snake = SnakeConfig(n_steps=20)
     tab = _extreme_tables(snake, np.random.default_rng(7), 4)
     scene = Scene.challenging(snake, 0)
-    stored = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
-    monkeypatch.setattr(sim, "_MASKED", "computed")
-    computed = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
-    assert np.array_equal(stored.segments, computed.segments)
-    assert sim.scratch_bytes(snake, 1, False) == sim.scratch_bytes(snake, 1) - 2 * 14 * 144
-    monkeypatch.setattr(sim, "_MASKED", "auto")  # the default: computed on GPUs, one thread a snake
-    assert [sim.stores_masked_blocks(cpu, lanes) for cpu, lanes in
-            [(True, 1), (True, 16), (False, 1), (False, 8)]] == [True, True, False, True]
 
+    def run():
+        return simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,)).segments
 
-def test_the_gpu_build_gives_the_cpu_result(monkeypatch):
-    """The kernels ``simulate`` builds for a GPU (``kernel_options``: the 3x3 blocks padded to
-    3x4, which GPUs read as three 16-byte words; the Gram products not carried from joint to
-    joint; with one thread a snake the masked blocks computed where they are used), run on the
-    CPU, compute the CPU build's bits, on tables that make the held contacts and the active
-    set change (bang-bang, random, non-finite; boxes; a dead joint)."""
-    import snakewarp.physics._simulate as sim
-
-    snake = SnakeConfig(n_steps=20)
-    tab = _extreme_tables(snake, np.random.default_rng(7), 4)
-    scene = Scene.challenging(snake, 0)
-    cpu = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
+    cpu = run()
+    with monkeypatch.context() as m:
+        m.setattr(sim, "_MASKED", "computed")
+        assert np.array_equal(cpu, run())
     options = sim.kernel_options
-    monkeypatch.setattr(sim, "kernel_options", lambda _cpu, lanes: options(False, lanes))
-    gpu = simulate(tab, snake, scene=scene, record="segments", dead_joints=(3,))
-    assert np.array_equal(cpu.segments, gpu.segments)
+    with monkeypatch.context() as m:
+        m.setattr(sim, "kernel_options", lambda _cpu, lanes: options(False, lanes))
+        assert np.array_equal(cpu, run())
+    # the default (``_MASKED = "auto"``): computed on GPUs at one thread a snake only
+    assert [sim.stores_masked_blocks(on_cpu, lanes) for on_cpu, lanes in
+            [(True, 1), (True, 16), (False, 1), (False, 8)]] == [True, True, False, True]
     assert options(True, 1) == {"store_masked": True, "padded": False, "carry_gram": True}
     assert options(False, 1) == {"store_masked": False, "padded": True, "carry_gram": False}
+    assert sim.scratch_bytes(snake, 1, False) == sim.scratch_bytes(snake, 1) - 2 * 14 * 144
     extra = (3 * snake.n_segments + snake.n_joints) * 12  # a fourth float a row
     assert sim.scratch_bytes(snake, 1, padded=True) == sim.scratch_bytes(snake, 1) + extra
 
