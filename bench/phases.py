@@ -114,7 +114,8 @@ def main() -> None:
         cyc = prof.phase_cycles.sum(axis=0).astype(float)
         lanes, block = (1, 1) if dev.is_cpu else sim.cuda_launch(pop, dev.sm_count)
         shape = f"{lanes} x {block}"
-        stored = sim.stores_masked_blocks(dev.is_cpu, lanes)
+        opts = sim.kernel_options(dev.is_cpu, lanes)
+        stored = opts["store_masked"]
         subs = args.steps * snake.substeps * pop
         sweeps, refactored = prof.solver_sweeps.sum(axis=0)
         cols.append(f"{pop} ({shape}): {plain_s:.2f} s, profiled {prof_s:.2f} s; "
@@ -122,8 +123,9 @@ def main() -> None:
         for name, c in zip(PHASES, cyc):
             rows.setdefault(name, []).append(100.0 * c / cyc.sum())
         waits.append((pop, shape, [warp_cost(prof.substep_sweeps, g) for g in GROUPS]))
+        size = sim.scratch_bytes(snake, lanes, stored, opts["padded"], opts["keep_push"])
         stores.append((pop, substep_stores(snake.n_segments, sweeps / subs, refactored / subs,
-                                           stored), sim.scratch_bytes(snake, lanes, stored)))
+                                           stored), size))
     print(f"# {dev.name}; {args.steps} control steps x {snake.substeps} substeps; share of "
           "each snake's first-lane cycles (%); columns: population (lanes x threads per block)")
     print("| phase | " + " | ".join(cols) + " |")

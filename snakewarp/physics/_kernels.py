@@ -123,21 +123,72 @@ PH_VELOCITY_PASS = wp.constant(13)
 N_PHASES = wp.constant(len(PHASES))
 
 
+# ``wp.quat_rotate(q, v)`` of a v along one axis. On the CPU by the products of Warp's formula in
+# its order less those by v's zeros: the same bits up to the sign of a zero (as ``skew_mul``),
+# 18 of its 36 operations, 14 where the length is 1 (a product by 1 is its factor; 1.9 % fewer
+# CPU instructions in all). Its formula, with c = 2 w^2 - 1 and d = 2 (q.v . v):
+# v c + q.v d + (q.v x v) w 2. GPUs call Warp's own: NVRTC fuses the products into
+# multiply-adds by the expression's shape, so the short form would round otherwise there (and
+# saved 1 % of a trial on an H100, within the noise; physics README, "Axis rotations").
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return wp::quat_rotate(q, wp::vec3(a, 0.0f, 0.0f));
+#else
+const float c = 2.0f * q.w * q.w - 1.0f;
+const float d = 2.0f * (q.x * a);
+return wp::vec3(a * c + q.x * d, q.y * d + q.z * a * q.w * 2.0f,
+                q.z * d - q.y * a * q.w * 2.0f);
+#endif
+""")
+def rotate_x(q: wp.quat, a: float) -> wp.vec3:
+    """``wp.quat_rotate(q, (a, 0, 0))`` (m or unitless, as a)."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return wp::quat_rotate(q, wp::vec3(0.0f, a, 0.0f));
+#else
+const float c = 2.0f * q.w * q.w - 1.0f;
+const float d = 2.0f * (q.y * a);
+return wp::vec3(q.x * d - q.z * a * q.w * 2.0f, a * c + q.y * d,
+                q.z * d + q.x * a * q.w * 2.0f);
+#endif
+""")
+def rotate_y(q: wp.quat, a: float) -> wp.vec3:
+    """``wp.quat_rotate(q, (0, a, 0))``."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return wp::quat_rotate(q, wp::vec3(0.0f, 0.0f, a));
+#else
+const float c = 2.0f * q.w * q.w - 1.0f;
+const float d = 2.0f * (q.z * a);
+return wp::vec3(q.x * d + q.y * a * q.w * 2.0f, q.y * d - q.x * a * q.w * 2.0f,
+                a * c + q.z * d);
+#endif
+""")
+def rotate_z(q: wp.quat, a: float) -> wp.vec3:
+    """``wp.quat_rotate(q, (0, 0, a))``."""
+    ...
+
+
 @wp.func
 def chain_axis_in(qa: wp.quat, qb: wp.quat) -> wp.vec3:
     """Body b's chain axis (its local x) in body a's frame: R_a^T R_b x, unit."""
-    return wp.quat_rotate_inv(qa, wp.quat_rotate(qb, wp.vec3(1.0, 0.0, 0.0)))
+    return wp.quat_rotate_inv(qa, rotate_x(qb, 1.0))
 
 
 @wp.func
 def cardan_angles(qa: wp.quat, qb: wp.quat) -> wp.vec3:
     """(horizontal h, vertical v, twist) with R_a^T R_b = Rz(h) Ry(v) Rx(twist)."""
-    ez = wp.vec3(0.0, 0.0, 1.0)
-    u1 = wp.quat_rotate(qa, ez)
+    u1 = rotate_z(qa, 1.0)
     d = chain_axis_in(qa, qb)
-    tw = wp.atan2(
-        wp.dot(u1, wp.quat_rotate(qb, wp.vec3(0.0, 1.0, 0.0))), wp.dot(u1, wp.quat_rotate(qb, ez))
-    )
+    tw = wp.atan2(wp.dot(u1, rotate_y(qb, 1.0)), wp.dot(u1, rotate_z(qb, 1.0)))
     return wp.vec3(wp.atan2(d[1], d[0]), wp.atan2(-d[2], wp.sqrt(d[0] * d[0] + d[1] * d[1])), tw)
 
 
@@ -147,9 +198,9 @@ def cardan_rows(qa: wp.quat, ang: wp.vec3) -> wp.mat33:
     dual basis of the Cardan axes u1 = R_a z, R_a Rz(h) y, R_b x."""
     ch = wp.cos(ang[0])
     sh = wp.sin(ang[0])
-    ax = wp.quat_rotate(qa, wp.vec3(1.0, 0.0, 0.0))
-    ay = wp.quat_rotate(qa, wp.vec3(0.0, 1.0, 0.0))
-    u1 = wp.quat_rotate(qa, wp.vec3(0.0, 0.0, 1.0))
+    ax = rotate_x(qa, 1.0)
+    ay = rotate_y(qa, 1.0)
+    u1 = rotate_z(qa, 1.0)
     xf = ax * ch + ay * sh
     yf = ay * ch - ax * sh
     cv = wp.max(wp.cos(ang[1]), 0.1)
@@ -1154,7 +1205,8 @@ def tick(prof: wp.array2d(dtype=wp.int64), s: int, lane: int, phase: int, since:
 def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     audit: bool = False, max_registers: int = 0,
                     shared_spills: int = 0, store_masked: bool = True,
-                    padded: bool = False, carry_gram: bool = True) -> wp.Kernel:
+                    padded: bool = False, carry_gram: bool = True,
+                    keep_push: bool = True) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -1206,6 +1258,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     bits, 2.0 % fewer CPU instructions); GPUs build without it, where the carried products
     cost spills (ptxas: 1,108 -> 1,524 bytes of spill stores at 8 lanes, 1,012 -> 1,324 at one
     thread a snake).
+    ``keep_push`` (what the CPU runs): the step's check of how far it turns each sphere keeps
+    the sphere's impulse and turn (``b_imp``, ``b_turn`` [pop, n_seg]; 0 columns without) for
+    the update that follows, instead of computing them again (the same bits, 1.4 % fewer CPU
+    instructions); GPUs build without it, where it adds spills (ptxas: 1,012 -> 1,060 bytes of
+    spill stores at one thread a snake, 1,108 -> 1,144 at 8 lanes).
     """
     coop = lanes > 1
     m33 = MAT34 if padded else wp.mat33
@@ -1213,7 +1270,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         "_audit" if audit else "") + (f"_reg{max_registers}" if max_registers else "") + (
         f"_smem{shared_spills}" if shared_spills else "") + (
         "" if store_masked else "_unmasked") + ("_padded" if padded else "") + (
-        "" if carry_gram else "_nocarry")
+        "" if carry_gram else "_nocarry") + ("" if keep_push else "_nokeep")
     build = {}
     if max_registers:
         build["cuda_max_registers"] = max_registers
@@ -1264,6 +1321,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         b_la: wp.array2d(dtype=m33),  # linear-angular coupling,
         b_aa: wp.array2d(dtype=m33),  # angular (``held_inverse_mass``)
         b_rel: wp.array2d(dtype=int),  # [pop, n_seg] 1 = its contact let go in this sweep
+        # [pop, n_seg] each sphere's impulse in the step and the turn it gives ([pop, 0]
+        # without ``keep_push``)
+        b_imp: wp.array2d(dtype=wp.spatial_vector),
+        b_turn: wp.array2d(dtype=wp.vec3),
         # scratch of the chain solve [pop, joints]
         j_ra: wp.array2d(dtype=wp.vec3),  # attachment offsets of the joint's two bodies
         j_rb: wp.array2d(dtype=wp.vec3),
@@ -1416,8 +1477,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         b = j + 1
                         qa = qs[s, a]
                         qb = qs[s, b]
-                        ra = wp.quat_rotate(qa, wp.vec3(-radius, 0.0, 0.0))
-                        rb = wp.quat_rotate(qb, wp.vec3(radius, 0.0, 0.0))
+                        ra = rotate_x(qa, -radius)
+                        rb = rotate_x(qb, radius)
                         att = (xs[s, a] + ra) - (xs[s, b] + rb)
                         ang3 = cardan_angles(qa, qb)
                         g = cardan_rows(qa, ang3)
@@ -1771,8 +1832,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     turn = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
                     for i in range(lane, n_seg, wp.static(lanes)):
                         imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
-                        turn = wp.max(turn, wp.length(
-                            held_turn(load33(b_la, s, i), load33(b_aa, s, i), imp)))
+                        dtheta = held_turn(load33(b_la, s, i), load33(b_aa, s, i), imp)
+                        turn = wp.max(turn, wp.length(dtheta))
+                        if wp.static(keep_push):
+                            b_imp[s, i] = imp
+                            b_turn[s, i] = dtheta
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))  # every lane has read the sweep's peaks
                         lane_peak[s, lane] = turn
@@ -1784,7 +1848,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         damp = STEP_TURN_MAX / turn
                         cut = 1
                     for i in range(lane, n_seg, wp.static(lanes)):
-                        imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
+                        if wp.static(keep_push):
+                            imp = b_imp[s, i]
+                        else:
+                            imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
                         if damp < 1.0:
                             imp = imp * damp
                         lin = wp.vec3(imp[0], imp[1], imp[2])
@@ -1797,7 +1864,12 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         la = load33(b_la, s, i)
                         dx_lin = load33(b_ll, s, i) @ lin
                         dx_ang = la @ ang_i
-                        dtheta = held_turn(la, load33(b_aa, s, i), imp)
+                        if wp.static(keep_push):
+                            dtheta = b_turn[s, i]
+                            if damp < 1.0:
+                                dtheta = held_turn(la, load33(b_aa, s, i), imp)
+                        else:
+                            dtheta = held_turn(la, load33(b_aa, s, i), imp)
                         xs[s, i] = xs[s, i] + dx_lin + dx_ang
                         qs[s, i] = rotate_by(qs[s, i], dtheta)
                         if newton == 1:  # a correction of the first step, not motion: the
@@ -1974,7 +2046,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         dict.fromkeys(("b_ll", "b_la", "b_aa", "j_g"), wp.array2d(dtype=m33)))
     kernel = wp.kernel(simulate_snakes, name=f"simulate_snakes_{lanes}{suffix}",
                        module="unique" if coop or profile or fast_math or audit or build
-                       or not store_masked or padded or not carry_gram else None,
+                       or not store_masked or padded or not carry_gram or not keep_push
+                       else None,
                        enable_backward=False, **build)
     if fast_math:
         wp.set_module_options({"fast_math": True}, module=kernel.module)

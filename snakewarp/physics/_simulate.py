@@ -349,18 +349,21 @@ def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Roll
 
 
 def scratch_layout(snake: SnakeConfig, lanes: int, store_masked: bool = True,
-                   padded: bool = False) -> list[tuple[int, type]]:
+                   padded: bool = False, keep_push: bool = True) -> list[tuple[int, type]]:
     """(columns per snake, Warp dtype) of each scratch array, in the kernel's argument order
     (``simulate_kernel``'s ``store_masked``: whether the masked blocks get columns;
-    ``padded``: the 3x3 blocks as ``MAT34``)."""
+    ``padded``: the 3x3 blocks as ``MAT34``; ``keep_push``: whether the spheres' impulses
+    get columns)."""
     n, J = snake.n_segments, snake.n_joints
     Jm = J if store_masked else 0
+    nk = n if keep_push else 0
     m33 = MAT34 if padded else wp.mat33
     cap = n * CONTACTS_PER_SEGMENT
     return [
         *[(n, wp.vec3), (n, wp.quat), (n, wp.vec3), (n, wp.vec3), (n, wp.vec3), (n, wp.quat)],
         (2 * n, wp.vec3), (2 * n, float), (2 * n, float), (2 * n, int),
-        *[(n, m33)] * 3, (n, int), (J, wp.vec3), (J, wp.vec3), (J, m33),
+        *[(n, m33)] * 3, (n, int), (nk, wp.spatial_vector), (nk, wp.vec3),
+        (J, wp.vec3), (J, wp.vec3), (J, m33),
         *[(J, wp.spatial_matrix)] * 4, *[(Jm, wp.spatial_matrix)] * 2,
         *[(J, wp.spatial_vector)] * 6, *[(J, wp.vec2)] * 3,
         (cap, int), (cap, int), (cap, wp.vec3), (cap, float), (cap, float), (cap, float),
@@ -369,10 +372,10 @@ def scratch_layout(snake: SnakeConfig, lanes: int, store_masked: bool = True,
 
 
 def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = True,
-                  padded: bool = False) -> int:
+                  padded: bool = False, keep_push: bool = True) -> int:
     """Bytes of one snake's scratch arrays (``scratch_layout``)."""
     return sum(k * wp.types.type_size_in_bytes(t)
-               for k, t in scratch_layout(snake, lanes, store_masked, padded))
+               for k, t in scratch_layout(snake, lanes, store_masked, padded, keep_push))
 
 
 def check_wide_aligned(arrays: list[wp.array]) -> None:
@@ -396,13 +399,14 @@ def stores_masked_blocks(cpu: bool, lanes: int) -> bool:
 
 
 def kernel_options(cpu: bool, lanes: int) -> dict[str, bool]:
-    """``simulate_kernel``'s ``store_masked``, ``padded`` and ``carry_gram`` for a launch on
-    the CPU (``cpu``) or a GPU with ``lanes`` threads a snake: the masked blocks as
-    ``stores_masked_blocks`` says, the 3x3 blocks padded and the Gram products not carried
-    on GPUs (each the same bits; 1.05x at 200 snakes on an H100, and fewer spills), the
-    other way round on the CPU (1.4 % and 2.0 % fewer instructions)."""
+    """``simulate_kernel``'s ``store_masked``, ``padded``, ``carry_gram`` and ``keep_push``
+    for a launch on the CPU (``cpu``) or a GPU with ``lanes`` threads a snake: the masked
+    blocks as ``stores_masked_blocks`` says, the 3x3 blocks padded and the Gram products not
+    carried on GPUs (each the same bits; 1.05x at 200 snakes on an H100, and fewer spills),
+    the other way round on the CPU (1.4 % and 2.0 % fewer instructions); the spheres'
+    impulses kept on the CPU only (1.4 % fewer instructions; 3-5 % more spills on a GPU)."""
     return {"store_masked": stores_masked_blocks(cpu, lanes), "padded": not cpu,
-            "carry_gram": cpu}
+            "carry_gram": cpu, "keep_push": cpu}
 
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
@@ -448,7 +452,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         return z(shape, dtype)
 
     J = snake.n_joints
-    blocks = {"store_masked": opts["store_masked"], "padded": opts["padded"]}
+    blocks = {k: opts[k] for k in ("store_masked", "padded", "keep_push")}
     layout = scratch_layout(snake, lanes, **blocks)
     prof_cols = len(PHASES) + 2 + steps * snake.substeps  # int64 counters of the profiled kernel
     per_snake = scratch_bytes(snake, lanes, **blocks) + steps * J * 2 * 4 + (

@@ -380,7 +380,8 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     phase stored (``simulate_kernel(store_masked=False)``, ``_MASKED``; the same operations on
     the same values), and the kernels ``simulate`` builds for a GPU (``kernel_options``: the
     3x3 blocks padded to 3x4, which GPUs read as three 16-byte words; the Gram products not
-    carried from joint to joint; with one thread a snake the masked blocks computed). Tables
+    carried from joint to joint; the spheres' impulses in the step not kept from its check for
+    the update; with one thread a snake the masked blocks computed). Tables
     that make the held contacts and the active set change in every sweep (bang-bang, random,
     non-finite; boxes; a dead joint)."""
     import snakewarp.physics._simulate as sim
@@ -403,11 +404,15 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     # the default (``_MASKED = "auto"``): computed on GPUs at one thread a snake only
     assert [sim.stores_masked_blocks(on_cpu, lanes) for on_cpu, lanes in
             [(True, 1), (True, 16), (False, 1), (False, 8)]] == [True, True, False, True]
-    assert options(True, 1) == {"store_masked": True, "padded": False, "carry_gram": True}
-    assert options(False, 1) == {"store_masked": False, "padded": True, "carry_gram": False}
+    assert options(True, 1) == {"store_masked": True, "padded": False, "carry_gram": True,
+                                "keep_push": True}
+    assert options(False, 1) == {"store_masked": False, "padded": True, "carry_gram": False,
+                                 "keep_push": False}
     assert sim.scratch_bytes(snake, 1, False) == sim.scratch_bytes(snake, 1) - 2 * 14 * 144
     extra = (3 * snake.n_segments + snake.n_joints) * 12  # a fourth float a row
     assert sim.scratch_bytes(snake, 1, padded=True) == sim.scratch_bytes(snake, 1) + extra
+    kept = snake.n_segments * (24 + 12)  # a spatial vector and a vec3 a sphere
+    assert sim.scratch_bytes(snake, 1, keep_push=False) == sim.scratch_bytes(snake, 1) - kept
 
 
 def test_masked_blocks_multiply_only_the_servo_rows_and_keep_the_bits():
@@ -561,6 +566,52 @@ def test_chain_gram_carries_j_w_to_the_next_joint_with_the_same_bits():
     d, b = d.numpy(), b.numpy()
     assert np.array_equal(d[0], d[1]) and np.array_equal(b[0], b[1])
     assert np.count_nonzero(b[0, 1:]) > 0.9 * b[0, 1:].size
+
+
+def test_axis_rotations_give_quat_rotate_bits():
+    """``rotate_x``, ``rotate_y``, ``rotate_z`` (q, a): ``wp.quat_rotate`` of ``a`` along one
+    axis without the products by the vector's zeros, bit for bit (signed zeros as values), for
+    unit levers and the joints' +-radius, random orientations and the straight chain's exact
+    ones (identity, quarter turns: exact zeros among the components)."""
+    import warp as wp
+
+    from snakewarp.physics import _kernels as k
+
+    @wp.kernel(enable_backward=False)
+    def both(q: wp.array(dtype=wp.quat), a: wp.array(dtype=float),
+             out: wp.array2d(dtype=wp.vec3)):
+        i = wp.tid()
+        qi = q[i]
+        ai = a[i]
+        out[i, 0] = k.rotate_x(qi, ai)
+        out[i, 1] = k.rotate_y(qi, ai)
+        out[i, 2] = k.rotate_z(qi, ai)
+        out[i, 3] = wp.quat_rotate(qi, wp.vec3(ai, 0.0, 0.0))
+        out[i, 4] = wp.quat_rotate(qi, wp.vec3(0.0, ai, 0.0))
+        out[i, 5] = wp.quat_rotate(qi, wp.vec3(0.0, 0.0, ai))
+        # the unit axes as the kernel writes them (a literal 1: its products fold away)
+        out[i, 6] = k.rotate_x(qi, 1.0)
+        out[i, 7] = k.rotate_y(qi, 1.0)
+        out[i, 8] = k.rotate_z(qi, 1.0)
+
+    rng = np.random.default_rng(11)
+    n = 256
+    q = rng.normal(size=(n, 4))
+    h = np.sqrt(0.5)
+    q[:8] = [[0, 0, 0, 1], [0, 0, 0, -1], [h, 0, 0, h], [0, h, 0, h], [0, 0, h, h],
+             [0, 0, -h, h], [1, 0, 0, 0], [0, 0.6, 0, 0.8]]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    a = np.where(rng.random(n) < 0.5, 1.0, 0.05 * rng.choice([-1.0, 1.0], n))
+    a[:8] = 1.0
+    out = wp.zeros((n, 9), dtype=wp.vec3, device="cpu")
+    wp.launch(both, dim=n, device="cpu", inputs=[
+        wp.array(q.astype(np.float32), dtype=wp.quat, device="cpu"),
+        wp.array(a.astype(np.float32), dtype=float, device="cpu"), out])
+    got = out.numpy()
+    assert np.array_equal(got[:, :3], got[:, 3:6])
+    unit = a == 1.0
+    assert np.array_equal(got[unit, 6:], got[unit, 3:6])
+    assert np.count_nonzero(got[:, :3] == 0.0) > 10  # the exact orientations' zeros
 
 
 @pytest.mark.parametrize("lanes", [2, 16])
