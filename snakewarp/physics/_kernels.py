@@ -423,6 +423,21 @@ def held_turn(la: wp.mat33, aa: wp.mat33, imp: wp.spatial_vector) -> wp.vec3:
 
 
 @wp.func
+def read_rows(d: wp.spatial_matrix) -> wp.spatial_matrix:
+    """``d`` (a joint's diagonal block D_j) with 0 below the diagonal of the attachment and
+    twist rows (0-3), the entries that the solve of an inner joint never reads: its
+    elimination (``gram_minus``) reads the upper triangle, the servo rows' products
+    (``servo_rows``, ``mul_servo``) rows and columns 4 and 5; only a joint at an end of the
+    chain, whose block is factored as it is (``cholesky66``), reads the lower triangle."""
+    out = d
+    for r in range(4):
+        for c in range(4):
+            if c < r:
+                out[r, c] = 0.0
+    return out
+
+
+@wp.func
 def chain_gram(
     j_ra: wp.array2d(dtype=wp.vec3),
     j_rb: wp.array2d(dtype=wp.vec3),
@@ -436,23 +451,34 @@ def chain_gram(
     j: int,
     skip_zero_la: bool,
     carried: bool,
+    whole: bool,
     c1: wp.mat33,
     c2: wp.mat33,
     c3: wp.mat33,
     c4: wp.mat33,
 ):
     """Diagonal block D_j and the block B_j coupling joint j-1 with j (through body j);
-    ``skip_zero_la``: ``joint_gram``'s. Returns J_{j,b} W_{j+1} (``gram_left``), with which
+    ``skip_zero_la``: ``joint_gram``'s; not ``whole``: D_j without the entries that an inner
+    joint's solve never reads (``read_rows``). Returns J_{j,b} W_{j+1} (``gram_left``), with which
     B_{j+1} begins: the call for joint j+1 right after this one passes it back as ``c1``..``c4``
     with ``carried`` instead of computing it again (the same product, so the same bits)."""
     ra = j_ra[s, j]
     rb = j_rb[s, j]
     gj = load33(j_g, s, j)
-    d_a = joint_gram(ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, load33(b_ll, s, j),
-                     load33(b_la, s, j), load33(b_aa, s, j), skip_zero_la)
     n1, n2, n3, n4 = gram_left(rb, gj, -1.0, 1.0, load33(b_ll, s, j + 1),
                                load33(b_la, s, j + 1), load33(b_aa, s, j + 1), skip_zero_la)
-    j_d[s, j] = d_a + gram_right(n1, n2, n3, n4, rb, gj, -1.0, 1.0)
+    # the same products in both branches; in the second the compiler leaves out those of the
+    # entries that ``read_rows`` drops (with n1..n4 made in each branch, their merge cost
+    # more than that saves: 1.214e9 CPU instructions against 1.195e9)
+    if whole:
+        j_d[s, j] = joint_gram(ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0, load33(b_ll, s, j),
+                               load33(b_la, s, j), load33(b_aa, s, j), skip_zero_la) + gram_right(
+                                   n1, n2, n3, n4, rb, gj, -1.0, 1.0)
+    else:
+        j_d[s, j] = read_rows(joint_gram(ra, gj, 1.0, -1.0, ra, gj, 1.0, -1.0,
+                                         load33(b_ll, s, j), load33(b_la, s, j),
+                                         load33(b_aa, s, j), skip_zero_la) + gram_right(
+                                             n1, n2, n3, n4, rb, gj, -1.0, 1.0))
     if j > 0:
         p1, p2, p3, p4 = c1, c2, c3, c4
         if not carried:
@@ -1206,7 +1232,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     audit: bool = False, max_registers: int = 0,
                     shared_spills: int = 0, store_masked: bool = True,
                     padded: bool = False, carry_gram: bool = True,
-                    keep_push: bool = True) -> wp.Kernel:
+                    keep_push: bool = True, skip_unread: bool = True) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -1263,6 +1289,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     the update that follows, instead of computing them again (the same bits, 1.4 % fewer CPU
     instructions); GPUs build without it, where it adds spills (ptxas: 1,012 -> 1,060 bytes of
     spill stores at one thread a snake, 1,108 -> 1,144 at 8 lanes).
+    ``skip_unread`` (what the CPU runs): the Gram loop leaves out the entries of the inner
+    joints' D_j that their solve never reads (``read_rows``; the same bits, 3.7 % fewer CPU
+    instructions); GPUs build without it (a branch on the joint, which would split the lanes
+    of a snake).
     """
     coop = lanes > 1
     m33 = MAT34 if padded else wp.mat33
@@ -1270,7 +1300,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         "_audit" if audit else "") + (f"_reg{max_registers}" if max_registers else "") + (
         f"_smem{shared_spills}" if shared_spills else "") + (
         "" if store_masked else "_unmasked") + ("_padded" if padded else "") + (
-        "" if carry_gram else "_nocarry") + ("" if keep_push else "_nokeep")
+        "" if carry_gram else "_nocarry") + ("" if keep_push else "_nokeep") + (
+        "" if skip_unread else "_whole")
     build = {}
     if max_registers:
         build["cuda_max_registers"] = max_registers
@@ -1568,14 +1599,18 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         done = int(-2)  # noqa: UP018 (a typed, mutable Warp local)
                         for j in range(lane, n_joints, wp.static(lanes)):
                             if b_rel[s, j] + b_rel[s, j + 1] > 0:
+                                whole = True  # with ``skip_unread``, for the chain's ends only
+                                if wp.static(skip_unread):
+                                    whole = j == 0 or j == n_joints - 1
                                 if wp.static(carry_gram and not coop):
                                     jw1, jw2, jw3, jw4 = chain_gram(
                                         j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j,
-                                        True, done == j - 1, jw1, jw2, jw3, jw4)
+                                        True, done == j - 1, whole, jw1, jw2, jw3, jw4)
                                     done = j
                                 else:
                                     chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j,
-                                               wp.static(not coop), False, jw1, jw2, jw3, jw4)
+                                               wp.static(not coop), False, whole, jw1, jw2, jw3,
+                                               jw4)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -2047,7 +2082,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     kernel = wp.kernel(simulate_snakes, name=f"simulate_snakes_{lanes}{suffix}",
                        module="unique" if coop or profile or fast_math or audit or build
                        or not store_masked or padded or not carry_gram or not keep_push
-                       else None,
+                       or not skip_unread else None,
                        enable_backward=False, **build)
     if fast_math:
         wp.set_module_options({"fast_math": True}, module=kernel.module)

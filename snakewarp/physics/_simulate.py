@@ -399,14 +399,15 @@ def stores_masked_blocks(cpu: bool, lanes: int) -> bool:
 
 
 def kernel_options(cpu: bool, lanes: int) -> dict[str, bool]:
-    """``simulate_kernel``'s ``store_masked``, ``padded``, ``carry_gram`` and ``keep_push``
-    for a launch on the CPU (``cpu``) or a GPU with ``lanes`` threads a snake: the masked
-    blocks as ``stores_masked_blocks`` says, the 3x3 blocks padded and the Gram products not
-    carried on GPUs (each the same bits; 1.05x at 200 snakes on an H100, and fewer spills),
-    the other way round on the CPU (1.4 % and 2.0 % fewer instructions); the spheres'
-    impulses kept on the CPU only (1.4 % fewer instructions; 3-5 % more spills on a GPU)."""
+    """``simulate_kernel``'s ``store_masked``, ``padded``, ``carry_gram``, ``keep_push`` and
+    ``skip_unread`` for a launch on the CPU (``cpu``) or a GPU with ``lanes`` threads a snake
+    (each choice the same bits): the masked blocks as ``stores_masked_blocks`` says, the 3x3
+    blocks padded and the Gram products not carried on GPUs (1.05x at 200 snakes on an H100,
+    and fewer spills), the other way round on the CPU (1.4 % and 2.0 % fewer instructions);
+    the spheres' impulses kept (1.4 % fewer instructions; 3-5 % more spills on a GPU) and the
+    unread Gram entries left out (3.7 %) on the CPU only."""
     return {"store_masked": stores_masked_blocks(cpu, lanes), "padded": not cpu,
-            "carry_gram": cpu, "keep_push": cpu}
+            "carry_gram": cpu, "keep_push": cpu, "skip_unread": cpu}
 
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,

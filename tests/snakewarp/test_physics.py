@@ -381,7 +381,8 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     the same values), and the kernels ``simulate`` builds for a GPU (``kernel_options``: the
     3x3 blocks padded to 3x4, which GPUs read as three 16-byte words; the Gram products not
     carried from joint to joint; the spheres' impulses in the step not kept from its check for
-    the update; with one thread a snake the masked blocks computed). Tables
+    the update; every entry of the Gram blocks made, read or not; with one thread a snake the
+    masked blocks computed). Tables
     that make the held contacts and the active set change in every sweep (bang-bang, random,
     non-finite; boxes; a dead joint)."""
     import snakewarp.physics._simulate as sim
@@ -405,9 +406,9 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     assert [sim.stores_masked_blocks(on_cpu, lanes) for on_cpu, lanes in
             [(True, 1), (True, 16), (False, 1), (False, 8)]] == [True, True, False, True]
     assert options(True, 1) == {"store_masked": True, "padded": False, "carry_gram": True,
-                                "keep_push": True}
+                                "keep_push": True, "skip_unread": True}
     assert options(False, 1) == {"store_masked": False, "padded": True, "carry_gram": False,
-                                 "keep_push": False}
+                                 "keep_push": False, "skip_unread": False}
     assert sim.scratch_bytes(snake, 1, False) == sim.scratch_bytes(snake, 1) - 2 * 14 * 144
     extra = (3 * snake.n_segments + snake.n_joints) * 12  # a fourth float a row
     assert sim.scratch_bytes(snake, 1, padded=True) == sim.scratch_bytes(snake, 1) + extra
@@ -524,7 +525,8 @@ def test_chain_gram_carries_j_w_to_the_next_joint_with_the_same_bits():
     """``chain_gram`` returns J_{j,b} W_{j+1}, which the call for joint j+1 right after it takes
     (``carried``) instead of computing it again for B_{j+1}: the same blocks D_j, B_j as with
     every joint's products computed on its own, for bodies with and without a sticking
-    contact."""
+    contact. Not ``whole`` (the CPU's inner joints), D_j is the same but for 0 below the
+    diagonal of rows 0-3 (``read_rows``), B_j the same."""
     import warp as wp
 
     from snakewarp.physics import _kernels as k
@@ -535,21 +537,21 @@ def test_chain_gram_carries_j_w_to_the_next_joint_with_the_same_bits():
               la: wp.array2d(dtype=wp.mat33), aa: wp.array2d(dtype=wp.mat33),
               d: wp.array2d(dtype=wp.spatial_matrix), b: wp.array2d(dtype=wp.spatial_matrix),
               n_joints: int):
-        s = wp.tid()  # row 0 carries, row 1 computes every product
+        s = wp.tid()  # row 0 carries, row 1 computes every product, row 2 carries, not whole
         c1 = wp.mat33(0.0)
         c2 = wp.mat33(0.0)
         c3 = wp.mat33(0.0)
         c4 = wp.mat33(0.0)
         for j in range(n_joints):
             c1, c2, c3, c4 = k.chain_gram(ra, rb, g, ll, la, aa, d, b, s, j, True,
-                                          s == 0 and j > 0, c1, c2, c3, c4)
+                                          s != 1 and j > 0, s != 2, c1, c2, c3, c4)
 
     rng = np.random.default_rng(4)
     n_joints = 14
 
     def rows(shape, scale=1.0):
         one = (rng.normal(size=shape) * scale).astype(np.float32)
-        return np.stack([one, one])
+        return np.stack([one] * 3)
 
     w = rng.normal(size=(3, n_joints + 1, 3, 3))
     w[0] = w[0] @ np.swapaxes(w[0], 1, 2)
@@ -558,14 +560,19 @@ def test_chain_gram_carries_j_w_to_the_next_joint_with_the_same_bits():
     arrays = [wp.array(rows((n_joints, 3), 0.025), dtype=wp.vec3, device="cpu"),
               wp.array(rows((n_joints, 3), 0.025), dtype=wp.vec3, device="cpu"),
               wp.array(rows((n_joints, 3, 3)), dtype=wp.mat33, device="cpu")]
-    arrays += [wp.array(np.stack([w[q], w[q]]).astype(np.float32), dtype=wp.mat33, device="cpu")
+    arrays += [wp.array(np.stack([w[q]] * 3).astype(np.float32), dtype=wp.mat33, device="cpu")
                for q in range(3)]
-    d = wp.zeros((2, n_joints), dtype=wp.spatial_matrix, device="cpu")
-    b = wp.zeros((2, n_joints), dtype=wp.spatial_matrix, device="cpu")
-    wp.launch(grams, dim=2, device="cpu", inputs=[*arrays, d, b, n_joints])
+    d = wp.zeros((3, n_joints), dtype=wp.spatial_matrix, device="cpu")
+    b = wp.zeros((3, n_joints), dtype=wp.spatial_matrix, device="cpu")
+    wp.launch(grams, dim=3, device="cpu", inputs=[*arrays, d, b, n_joints])
     d, b = d.numpy(), b.numpy()
     assert np.array_equal(d[0], d[1]) and np.array_equal(b[0], b[1])
     assert np.count_nonzero(b[0, 1:]) > 0.9 * b[0, 1:].size
+    unread = np.zeros((6, 6), bool)
+    unread[:4, :4] = np.tril(np.ones((4, 4), bool), -1)
+    assert np.array_equal(b[2], b[0]) and np.all(d[2][:, unread] == 0.0)
+    assert np.array_equal(d[2][:, ~unread], d[0][:, ~unread])
+    assert np.count_nonzero(d[0][:, unread]) == n_joints * 6
 
 
 def test_axis_rotations_give_quat_rotate_bits():
