@@ -526,7 +526,8 @@ def test_chain_gram_carries_j_w_to_the_next_joint_with_the_same_bits():
     (``carried``) instead of computing it again for B_{j+1}: the same blocks D_j, B_j as with
     every joint's products computed on its own, for bodies with and without a sticking
     contact. Not ``whole`` (the CPU's inner joints), D_j is the same but for 0 below the
-    diagonal of rows 0-3 (``read_rows``), B_j the same."""
+    diagonal of rows 0-3 (``read_rows``), B_j the same; those entries differ from their mirror
+    images often enough that dropping them, not mirroring them, is what keeps the bits."""
     import warp as wp
 
     from snakewarp.physics import _kernels as k
@@ -573,6 +574,10 @@ def test_chain_gram_carries_j_w_to_the_next_joint_with_the_same_bits():
     assert np.array_equal(b[2], b[0]) and np.all(d[2][:, unread] == 0.0)
     assert np.array_equal(d[2][:, ~unread], d[0][:, ~unread])
     assert np.count_nonzero(d[0][:, unread]) == n_joints * 6
+    # D_j is not exactly symmetric in floats (its entries are rounded along different
+    # products), so the dropped entries could not be mirrored from the upper triangle
+    low, up = d[0][:, unread], np.swapaxes(d[0], 1, 2)[:, unread]
+    assert np.mean(low != up) > 0.2  # 36 % here
 
 
 def test_axis_rotations_give_quat_rotate_bits():
