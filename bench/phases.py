@@ -123,7 +123,7 @@ def main() -> None:
         for name, c in zip(PHASES, cyc):
             rows.setdefault(name, []).append(100.0 * c / cyc.sum())
         waits.append((pop, shape, [warp_cost(prof.substep_sweeps, g) for g in GROUPS]))
-        size = sim.scratch_bytes(snake, lanes, stored, opts["padded"], opts["keep_push"])
+        size = sim.scratch_bytes(snake, lanes, **sim.layout_options(opts))
         stores.append((pop, substep_stores(snake.n_segments, sweeps / subs, refactored / subs,
                                            stored), size))
     print(f"# {dev.name}; {args.steps} control steps x {snake.substeps} substeps; share of "

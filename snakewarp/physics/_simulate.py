@@ -371,6 +371,11 @@ def scratch_layout(snake: SnakeConfig, lanes: int, store_masked: bool = True,
     ]
 
 
+def layout_options(opts: dict[str, bool]) -> dict[str, bool]:
+    """Of ``kernel_options``' choices, those that shape the scratch (``scratch_layout``'s)."""
+    return {k: opts[k] for k in ("store_masked", "padded", "keep_push")}
+
+
 def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = True,
                   padded: bool = False, keep_push: bool = True) -> int:
     """Bytes of one snake's scratch arrays (``scratch_layout``)."""
@@ -453,7 +458,7 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
         return z(shape, dtype)
 
     J = snake.n_joints
-    blocks = {k: opts[k] for k in ("store_masked", "padded", "keep_push")}
+    blocks = layout_options(opts)
     layout = scratch_layout(snake, lanes, **blocks)
     prof_cols = len(PHASES) + 2 + steps * snake.substeps  # int64 counters of the profiled kernel
     per_snake = scratch_bytes(snake, lanes, **blocks) + steps * J * 2 * 4 + (
