@@ -985,6 +985,17 @@ def mask_sym(d: wp.spatial_matrix, m: wp.spatial_vector) -> wp.spatial_matrix:
 
 
 @wp.func
+def masked_diagonal(
+    j_d: wp.array2d(dtype=wp.spatial_matrix),
+    j_mask: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    j: int,
+) -> wp.spatial_matrix:
+    """D_j (joint j) as ``mask_sym`` makes it for the recursion."""
+    return mask_sym(j_d[s, j], j_mask[s, j])
+
+
+@wp.func
 def masked_coupling(
     j_b: wp.array2d(dtype=wp.spatial_matrix),
     j_mask: wp.array2d(dtype=wp.spatial_vector),
@@ -993,6 +1004,39 @@ def masked_coupling(
 ) -> wp.spatial_matrix:
     """B_j (joint j-1 with j) with the active rows of both joints only."""
     return mask_rows_cols(j_b[s, j], j_mask[s, j - 1], j_mask[s, j])
+
+
+@wp.func
+def tracked_diagonal(
+    j_d: wp.array2d(dtype=wp.spatial_matrix),
+    j_mask: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    j: int,
+) -> wp.spatial_matrix:
+    """``masked_diagonal`` without the masks' products where both servo rows are active (a
+    product by a mask of 1 is its factor: the same bits)."""
+    m = j_mask[s, j]
+    if m[4] + m[5] == 2.0:
+        out = j_d[s, j]
+        for r in range(6):
+            out[r, r] = out[r, r] * (1.0 + COMPLIANCE) + (1.0 - m[r])
+        return out
+    return mask_sym(j_d[s, j], m)
+
+
+@wp.func
+def tracked_coupling(
+    j_b: wp.array2d(dtype=wp.spatial_matrix),
+    j_mask: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    j: int,
+) -> wp.spatial_matrix:
+    """``masked_coupling``, B_j itself where both joints' servo rows are active."""
+    ma = j_mask[s, j - 1]
+    mb = j_mask[s, j]
+    if ma[4] + ma[5] + mb[4] + mb[5] == 4.0:
+        return j_b[s, j]
+    return mask_rows_cols(j_b[s, j], ma, mb)
 
 
 @wp.func
@@ -1230,9 +1274,10 @@ def tick(prof: wp.array2d(dtype=wp.int64), s: int, lane: int, phase: int, since:
 @functools.cache
 def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     audit: bool = False, max_registers: int = 0,
-                    shared_spills: int = 0, store_masked: bool = True,
+                    shared_spills: int = 0, store_masked: bool = False,
                     padded: bool = False, carry_gram: bool = True,
-                    keep_push: bool = True, skip_unread: bool = True) -> wp.Kernel:
+                    keep_push: bool = True, skip_unread: bool = True,
+                    skip_ones: bool = True) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -1265,15 +1310,19 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     that many threads but lays its slots out a warp wide (128 bytes a slot), so spills run past
     the block's shared memory: CUDA error 700 on an H100 and an H200, compute-sanitizer's
     "Invalid __shared__ write" at the first spill (physics README, "Spills in shared memory").
-    ``store_masked`` (the default): the terms phase stores each joint's masked blocks (D_j, B_j
-    with the active rows only; ``j_dm``, ``j_bm`` [pop, joints]) for the recursion; off, the
-    recursion computes them from D_j, B_j and the masks where it uses them (the same bits,
-    ``mask_mul``; those arrays get 0 columns): 4.0 kB less scratch and stores a snake-substep,
-    more serial arithmetic. Off, one thread a snake runs 1.07-1.08x faster at 20,000 snakes on
-    an H200 with the same bits (``bench/same_bits.py``), the lanes 0.97-1.00x at 200 and 2,000,
-    and the CPU makes 3 % more instructions, so ``simulate`` turns it off for CUDA launches of
-    one thread a snake only (``_simulate._MASKED``; physics README, "Masked blocks computed
-    where they are used").
+    ``store_masked`` (what the lanes run): the terms phase stores each joint's masked blocks
+    (D_j, B_j with the active rows only; ``j_dm``, ``j_bm`` [pop, joints]) for the recursion;
+    off, the recursion computes them from D_j, B_j and the masks where it uses them (the same
+    bits, ``mask_mul``; those arrays get 0 columns): 4.0 kB less scratch and stores a
+    snake-substep, more serial arithmetic. Off, one thread a snake runs 1.07-1.08x faster at
+    20,000 snakes on an H200 with the same bits (``bench/same_bits.py``), the lanes 0.97-1.00x
+    at 200 and 2,000, so ``simulate`` turns it on for CUDA launches of several threads a snake
+    only (``_simulate._MASKED``; physics README, "Masked blocks computed where they are used").
+    ``skip_ones`` (what the CPU runs; with ``store_masked`` off): where a joint's servo rows
+    are both active (masks of 1), the recursion takes D_j and B_j without the masks' products
+    (``tracked_diagonal``, ``tracked_coupling``; the same bits): with it the CPU makes 3.7 %
+    fewer instructions than storing the masked blocks, where computing them every time made
+    3 % more; GPUs build without it (a branch on each snake's masks would split a warp).
     ``padded`` (what ``simulate`` runs on a GPU): the 3x3 blocks (``b_ll``, ``b_la``, ``b_aa``,
     ``j_g``) stored as ``MAT34``, so that a GPU reads each as three 16-byte words
     (``load33``): the same bits, 1.04-1.05x at 200 snakes on an H100, 1.01x at 2,000,
@@ -1296,12 +1345,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     """
     coop = lanes > 1
     m33 = MAT34 if padded else wp.mat33
+    masked_d = tracked_diagonal if skip_ones else masked_diagonal  # the recursion's, unstored
+    masked_b = tracked_coupling if skip_ones else masked_coupling
     suffix = ("_profile" if profile else "") + ("_fast" if fast_math else "") + (
         "_audit" if audit else "") + (f"_reg{max_registers}" if max_registers else "") + (
         f"_smem{shared_spills}" if shared_spills else "") + (
-        "" if store_masked else "_unmasked") + ("_padded" if padded else "") + (
+        "_stored" if store_masked else "") + ("_padded" if padded else "") + (
         "" if carry_gram else "_nocarry") + ("" if keep_push else "_nokeep") + (
-        "" if skip_unread else "_whole")
+        "" if skip_unread else "_whole") + ("" if skip_ones else "_masks")
     build = {}
     if max_registers:
         build["cuda_max_registers"] = max_registers
@@ -1659,13 +1710,13 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             if wp.static(store_masked):
                                 dm = j_dm[s, j]
                             else:
-                                dm = mask_sym(j_d[s, j], j_mask[s, j])
+                                dm = wp.static(masked_d)(j_d, j_mask, s, j)
                             rhs = j_rhs[s, j]
                             if nb >= 0 and nb < n_joints:
                                 if wp.static(store_masked):
                                     cb = j_bm[s, edge]
                                 else:
-                                    cb = masked_coupling(j_b, j_mask, s, edge)
+                                    cb = wp.static(masked_b)(j_b, j_mask, s, edge)
                                 if t >= n_top:
                                     cb = wp.transpose(cb)
                                 dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
@@ -1678,19 +1729,19 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             if wp.static(store_masked):
                                 dm = j_dm[s, mid]
                             else:
-                                dm = mask_sym(j_d[s, mid], j_mask[s, mid])
+                                dm = wp.static(masked_d)(j_d, j_mask, s, mid)
                             rhs = j_rhs[s, mid]
                             if mid > 0:
                                 if wp.static(store_masked):
                                     cb = j_bm[s, mid]
                                 else:
-                                    cb = masked_coupling(j_b, j_mask, s, mid)
+                                    cb = wp.static(masked_b)(j_b, j_mask, s, mid)
                                 dm, rhs = couple(j_l, j_x, j_y, s, mid - 1, mid, cb, dm, rhs)
                             if mid < n_joints - 1:
                                 if wp.static(store_masked):
                                     cb = j_bm[s, mid + 1]
                                 else:
-                                    cb = masked_coupling(j_b, j_mask, s, mid + 1)
+                                    cb = wp.static(masked_b)(j_b, j_mask, s, mid + 1)
                                 dm, rhs = couple(j_l, j_x, j_y, s, mid + 1, mid + 1,
                                                  wp.transpose(cb), dm, rhs)
                             factor(j_l, j_y, s, mid, dm, rhs)
@@ -2081,8 +2132,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         dict.fromkeys(("b_ll", "b_la", "b_aa", "j_g"), wp.array2d(dtype=m33)))
     kernel = wp.kernel(simulate_snakes, name=f"simulate_snakes_{lanes}{suffix}",
                        module="unique" if coop or profile or fast_math or audit or build
-                       or not store_masked or padded or not carry_gram or not keep_push
-                       or not skip_unread else None,
+                       or store_masked or padded or not carry_gram or not keep_push
+                       or not skip_unread or not skip_ones else None,
                        enable_backward=False, **build)
     if fast_math:
         wp.set_module_options({"fast_math": True}, module=kernel.module)

@@ -25,8 +25,8 @@ _LAYOUT: Literal["auto", "snake", "interleaved"] = "auto"
 #: recursion uses them (``simulate_kernel``'s ``store_masked``: the same bits, checked on the
 #: CPU by a test and on an H200 by bench/same_bits.py; bench/cuda_options.py times both);
 #: "auto": computed for CUDA launches of one thread a snake (fewer stores: 1.08x at 20,000
-#: snakes on an H200), stored for the lanes and the CPU (0.97-1.00x there; 3 % more CPU
-#: instructions)
+#: snakes on an H200) and the CPU (with ``skip_ones``: 3.7 % fewer instructions), stored for
+#: the lanes (0.97-1.00x there)
 _MASKED: Literal["auto", "stored", "computed"] = "auto"
 _LOADED: set[tuple[str, str, int | None]] = set()
 #: registers per thread of the kernel on sm_90 (cuobjdump -res-usage: 255), so at most
@@ -348,7 +348,7 @@ def _split_launch(run, a: np.ndarray, gpu: str, cores: int, n_host: int) -> Roll
                      for f in fields(Rollout)))
 
 
-def scratch_layout(snake: SnakeConfig, lanes: int, store_masked: bool = True,
+def scratch_layout(snake: SnakeConfig, lanes: int, store_masked: bool = False,
                    padded: bool = False, keep_push: bool = True) -> list[tuple[int, type]]:
     """(columns per snake, Warp dtype) of each scratch array, in the kernel's argument order
     (``simulate_kernel``'s ``store_masked``: whether the masked blocks get columns;
@@ -376,7 +376,7 @@ def layout_options(opts: dict[str, bool]) -> dict[str, bool]:
     return {k: opts[k] for k in ("store_masked", "padded", "keep_push")}
 
 
-def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = True,
+def scratch_bytes(snake: SnakeConfig, lanes: int, store_masked: bool = False,
                   padded: bool = False, keep_push: bool = True) -> int:
     """Bytes of one snake's scratch arrays (``scratch_layout``)."""
     return sum(k * wp.types.type_size_in_bytes(t)
@@ -399,20 +399,21 @@ def stores_masked_blocks(cpu: bool, lanes: int) -> bool:
     """Whether a launch on the CPU (``cpu``) or a GPU with ``lanes`` threads a snake runs the
     kernel that stores the masked blocks (``simulate_kernel``'s ``store_masked``; ``_MASKED``)."""
     if _MASKED == "auto":
-        return cpu or lanes > 1
+        return not cpu and lanes > 1
     return _MASKED == "stored"
 
 
 def kernel_options(cpu: bool, lanes: int) -> dict[str, bool]:
-    """``simulate_kernel``'s ``store_masked``, ``padded``, ``carry_gram``, ``keep_push`` and
-    ``skip_unread`` for a launch on the CPU (``cpu``) or a GPU with ``lanes`` threads a snake
-    (each choice the same bits): the masked blocks as ``stores_masked_blocks`` says, the 3x3
-    blocks padded and the Gram products not carried on GPUs (1.05x at 200 snakes on an H100,
-    and fewer spills), the other way round on the CPU (1.4 % and 2.0 % fewer instructions);
-    the spheres' impulses kept (1.4 % fewer instructions; 3-5 % more spills on a GPU) and the
-    unread Gram entries left out (3.7 %) on the CPU only."""
+    """``simulate_kernel``'s ``store_masked``, ``padded``, ``carry_gram``, ``keep_push``,
+    ``skip_unread`` and ``skip_ones`` for a launch on the CPU (``cpu``) or a GPU with
+    ``lanes`` threads a snake (each choice the same bits): the masked blocks as
+    ``stores_masked_blocks`` says, the 3x3 blocks padded and the Gram products not carried on
+    GPUs (1.05x at 200 snakes on an H100, and fewer spills), the other way round on the CPU
+    (1.4 % and 2.0 % fewer instructions); the spheres' impulses kept (1.4 % fewer
+    instructions; 3-5 % more spills on a GPU), the unread Gram entries left out (3.7 %) and
+    the masks' products by 1 (3.7 %) on the CPU only."""
     return {"store_masked": stores_masked_blocks(cpu, lanes), "padded": not cpu,
-            "carry_gram": cpu, "keep_push": cpu, "skip_unread": cpu}
+            "carry_gram": cpu, "keep_push": cpu, "skip_unread": cpu, "skip_ones": cpu}
 
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,

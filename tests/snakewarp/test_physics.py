@@ -376,13 +376,14 @@ def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
 
 def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     """The kernel variants that give the same bits by construction, run on the CPU against its
-    own build: the masked blocks computed in the recursion instead of loading what the terms
-    phase stored (``simulate_kernel(store_masked=False)``, ``_MASKED``; the same operations on
-    the same values), and the kernels ``simulate`` builds for a GPU (``kernel_options``: the
-    3x3 blocks padded to 3x4, which GPUs read as three 16-byte words; the Gram products not
-    carried from joint to joint; the spheres' impulses in the step not kept from its check for
-    the update; every entry of the Gram blocks made, read or not; with one thread a snake the
-    masked blocks computed). Tables
+    own build: the masked blocks stored by the terms phase for the recursion instead of made
+    where it reads them (``simulate_kernel(store_masked=True)``, ``_MASKED``; the same
+    operations on the same values), and the kernels ``simulate`` builds for a GPU
+    (``kernel_options``: the 3x3 blocks padded to 3x4, which GPUs read as three 16-byte words;
+    the Gram products not carried from joint to joint; the spheres' impulses in the step not
+    kept from its check for the update; every entry of the Gram blocks made, read or not; the
+    masks' products made where they are 1; with several threads a snake the masked blocks
+    stored). Tables
     that make the held contacts and the active set change in every sweep (bang-bang, random,
     non-finite; boxes; a dead joint)."""
     import snakewarp.physics._simulate as sim
@@ -396,20 +397,21 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
 
     cpu = run()
     with monkeypatch.context() as m:
-        m.setattr(sim, "_MASKED", "computed")
+        m.setattr(sim, "_MASKED", "stored")
         assert np.array_equal(cpu, run())
     options = sim.kernel_options
     with monkeypatch.context() as m:
         m.setattr(sim, "kernel_options", lambda _cpu, lanes: options(False, lanes))
         assert np.array_equal(cpu, run())
-    # the default (``_MASKED = "auto"``): computed on GPUs at one thread a snake only
+    # the default (``_MASKED = "auto"``): stored on GPUs at several threads a snake only
     assert [sim.stores_masked_blocks(on_cpu, lanes) for on_cpu, lanes in
-            [(True, 1), (True, 16), (False, 1), (False, 8)]] == [True, True, False, True]
-    assert options(True, 1) == {"store_masked": True, "padded": False, "carry_gram": True,
-                                "keep_push": True, "skip_unread": True}
+            [(True, 1), (True, 16), (False, 1), (False, 8)]] == [False, False, False, True]
+    assert options(True, 1) == {"store_masked": False, "padded": False, "carry_gram": True,
+                                "keep_push": True, "skip_unread": True, "skip_ones": True}
     assert options(False, 1) == {"store_masked": False, "padded": True, "carry_gram": False,
-                                 "keep_push": False, "skip_unread": False}
-    assert sim.scratch_bytes(snake, 1, False) == sim.scratch_bytes(snake, 1) - 2 * 14 * 144
+                                 "keep_push": False, "skip_unread": False, "skip_ones": False}
+    assert options(False, 8)["store_masked"]
+    assert sim.scratch_bytes(snake, 1, True) == sim.scratch_bytes(snake, 1) + 2 * 14 * 144
     extra = (3 * snake.n_segments + snake.n_joints) * 12  # a fourth float a row
     assert sim.scratch_bytes(snake, 1, padded=True) == sim.scratch_bytes(snake, 1) + extra
     kept = snake.n_segments * (24 + 12)  # a spatial vector and a vec3 a sphere
@@ -418,18 +420,22 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
 
 def test_masked_blocks_multiply_only_the_servo_rows_and_keep_the_bits():
     """``mask_sym`` and ``masked_coupling`` make only the servo rows' and columns' products
-    (rows 4, 5: the attachment and twist rows are never masked): bit for bit the blocks with
-    every row and column multiplied by its mask, masked diagonals made identity rows."""
+    (rows 4, 5: the attachment and twist rows are never masked), and the CPU's
+    ``tracked_diagonal`` and ``tracked_coupling`` none where those masks are all 1: bit for
+    bit the blocks with every row and column multiplied by its mask, masked diagonals made
+    identity rows."""
     import warp as wp
 
     from snakewarp.physics import _kernels as k
 
     @wp.kernel(enable_backward=False)
-    def masked(d: wp.array(dtype=wp.spatial_matrix), b: wp.array2d(dtype=wp.spatial_matrix),
+    def masked(d: wp.array2d(dtype=wp.spatial_matrix), b: wp.array2d(dtype=wp.spatial_matrix),
                m: wp.array2d(dtype=wp.spatial_vector), out: wp.array2d(dtype=wp.spatial_matrix)):
         i = wp.tid()
-        out[i, 0] = k.mask_sym(d[i], m[i, 1])
+        out[i, 0] = k.mask_sym(d[i, 1], m[i, 1])
         out[i, 1] = k.masked_coupling(b, m, i, 1)
+        out[i, 2] = k.tracked_diagonal(d, m, i, 1)
+        out[i, 3] = k.tracked_coupling(b, m, i, 1)
 
     rng = np.random.default_rng(11)
     n = 32
@@ -439,9 +445,10 @@ def test_masked_blocks_multiply_only_the_servo_rows_and_keep_the_bits():
     b = np.stack([np.zeros_like(d), rng.normal(size=(n, 6, 6)).astype(np.float32)], axis=1)
     m = np.ones((n, 2, 6), np.float32)
     m[:, :, 4:] = rng.integers(0, 2, size=(n, 2, 2))
-    out = wp.zeros((n, 2), dtype=wp.spatial_matrix, device="cpu")
+    m[: n // 4, :, 4:] = 1.0  # both joints' servos tracking: no products in the tracked blocks
+    out = wp.zeros((n, 4), dtype=wp.spatial_matrix, device="cpu")
     wp.launch(masked, dim=n, device="cpu", inputs=[
-        wp.array(d, dtype=wp.spatial_matrix, device="cpu"),
+        wp.array(np.stack([np.zeros_like(d), d], axis=1), dtype=wp.spatial_matrix, device="cpu"),
         wp.array(b, dtype=wp.spatial_matrix, device="cpu"),
         wp.array(m, dtype=wp.spatial_vector, device="cpu"), out])
     got = out.numpy()
@@ -452,7 +459,11 @@ def test_masked_blocks_multiply_only_the_servo_rows_and_keep_the_bits():
     coupling = b[:, 1] * m[:, 0, :, None] * m[:, 1, None, :]
     assert np.array_equal(got[:, 0].view(np.uint32), sym.view(np.uint32))
     assert np.array_equal(got[:, 1].view(np.uint32), coupling.view(np.uint32))
+    assert np.array_equal(got[:, 2].view(np.uint32), sym.view(np.uint32))
+    assert np.array_equal(got[:, 3].view(np.uint32), coupling.view(np.uint32))
     assert 0 < np.count_nonzero(m[:, :, 4:] == 0) < m[:, :, 4:].size
+    tracking = m[:, :, 4:].reshape(n, 4).all(axis=1)
+    assert n // 4 < np.count_nonzero(m[:, 1, 4:].all(axis=1)) and not tracking.all()
 
 
 def test_gram_blocks_skip_the_zero_products_and_keep_the_bits():
