@@ -61,6 +61,11 @@ the dual basis of the Cardan axes (``cardan_rows``).
 Servos act as ODE's joint motors: each substep the actuated angle is asked to move to
 ``angle0 + servo_gain * (desired - angle0) * h`` (``angle0`` at the start of the substep), with
 the row's multiplier limited to ``max_torque * h^2`` (an impulse of ``max_torque * h``).
+
+The loops over spheres, joints and the recursion's steps inside a substep are ``while`` loops:
+Warp makes a ``range`` of a count known at run time a ``range_t`` that tests its step's sign at
+every iteration, which on the CPU cost the kernel 8.4 % more instructions than the same loops
+as ``while`` loops, the same bits (physics README, "While loops").
 """
 
 from __future__ import annotations
@@ -817,12 +822,14 @@ def push_out_static(
     floor = radius, allow = 0; the catch: CATCH_DEPTH radii deep."""
     lo, hi = chain_bounds(xs, s, n_seg, radius)
     ez = wp.vec3(0.0, 0.0, 1.0)
-    for i in range(n_seg):
+    i = int(0)  # noqa: UP018, RUF046
+    while i < n_seg:
         pen = floor - xs[s, i][2]
         if pen > 0.0 and nc < cap:
             static_contact(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam, c_pen, c_vn,
                            s, i, nc, ez, pen, radius, mass)
             nc += 1
+        i += 1
     for k in range(n_boxes):
         blo = box_lo[k]
         bhi = box_hi[k]
@@ -888,8 +895,10 @@ def push_apart_self(
     leave the four joints of the two spheres within ``HOLD_EXCESS`` of ``limit`` (rad); else it
     is halved, at most 3 times, then dropped."""
     two_r = 2.0 * radius
-    for i in range(n_seg):
-        for k in range(i + 3, n_seg):
+    i = int(0)  # noqa: UP018, RUF046
+    while i < n_seg:
+        k = i + 3
+        while k < n_seg:
             xa = xs[s, i]
             xb = xs[s, k]
             dlt = xa - xb
@@ -935,6 +944,8 @@ def push_apart_self(
                             p = p * 0.5
                 xs[s, i] = xa
                 xs[s, k] = xb
+            k += 1
+        i += 1
     return nc
 
 
@@ -1085,7 +1096,8 @@ def joint_stops(
     Head to tail, once (Gauss-Seidel); a joint whose angles the rate cannot reach the limit
     from is skipped (|gradient| <= 11, ``cardan_rows``; tested as ``past_limit``, without
     arctangents)."""
-    for j in range(n_seg - 1):
+    j = int(0)  # noqa: UP018, RUF046
+    while j < n_seg - 1:
         qa = qs[s, j]
         qb = qs[s, j + 1]
         wrel = ws[s, j + 1] - ws[s, j]
@@ -1106,6 +1118,7 @@ def joint_stops(
                     dw = gk * ((rate - target) / (2.0 * wp.dot(gk, gk)))
                     ws[s, j] = ws[s, j] + dw
                     ws[s, j + 1] = ws[s, j + 1] - dw
+        j += 1
 
 
 @wp.func
@@ -1165,9 +1178,11 @@ def chain_bounds(xs: wp.array2d(dtype=wp.vec3), s: int, n_seg: int, radius: floa
     """(lo, hi): the corners of an axis-aligned box around snake ``s``'s spheres (m)."""
     lo = wp.vec3(1.0e30)
     hi = wp.vec3(-1.0e30)
-    for i in range(n_seg):
+    i = int(0)  # noqa: UP018, RUF046
+    while i < n_seg:
         lo = wp.min(lo, xs[s, i])
         hi = wp.max(hi, xs[s, i])
+        i += 1
     return lo - wp.vec3(radius), hi + wp.vec3(radius)
 
 
@@ -1514,13 +1529,15 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
 
             for sub in range(substeps):
                 # ---- predict
-                for i in range(lane, n_seg, wp.static(lanes)):
+                i = lane
+                while i < n_seg:
                     xps[s, i] = xs[s, i]
                     qps[s, i] = qs[s, i]
                     v = vs[s, i] - wp.vec3(0.0, 0.0, gravity * h)
                     vs[s, i] = v
                     xs[s, i] = xs[s, i] + v * h
                     qs[s, i] = rotate_by(qs[s, i], ws[s, i] * h)
+                    i += wp.static(lanes)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):
@@ -1534,9 +1551,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 # snake along (energy from nowhere).
                 if lane == 0:
                     nc = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                    for i in range(2 * n_seg):
+                    i = int(0)  # noqa: UP018, RUF046
+                    while i < 2 * n_seg:
                         b_f[s, i] = 0.0
                         b_pen[s, i] = 0.0
+                        i += 1
                     nc = push_out_static(xs, vs, ws, b_n, b_f, b_pen, b_ci, c_a, c_b, c_n, c_lam,
                                          c_pen, c_vn, box_lo, box_hi, n_boxes, s, n_seg, nc, cap,
                                          radius, 0.0, radius, mass)
@@ -1554,7 +1573,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 for newton in range(2):
                     # ---- joints: attachment, twist, motors and limits of the whole chain, solved
                     # directly
-                    for j in range(lane, n_joints, wp.static(lanes)):
+                    j = lane
+                    while j < n_joints:
                         a = j
                         b = j + 1
                         qa = qs[s, a]
@@ -1608,6 +1628,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         j_fix[s, j] = fix
                         j_ang[s, j] = ang
                         j_kind[s, j] = kind
+                        j += wp.static(lanes)
                     # J W J^T; a body held by a contact cannot move along its normal, and while the
                     # contact sticks its contact point cannot slide (released below when static
                     # friction cannot supply the tangential reaction). In the second step every
@@ -1615,12 +1636,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     # sticking over a box's edge could not be brought back within its limits
                     # (joint 10 left 121 mrad past, swinging back and forth until it flung the
                     # tail at 13 m/s; Scene.clutter, physics README, "Evidence")
-                    for i in range(lane, n_seg, wp.static(lanes)):
+                    i = lane
+                    while i < n_seg:
                         if mu_s > 0.0:
                             b_f[s, 2 * i + 1] = b_f[s, 2 * i] * float(1 - newton)
                         held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i,
                                           w_tan)
                         b_rel[s, i] = 1  # every joint's blocks are new
+                        i += wp.static(lanes)
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
                     if wp.static(profile):
@@ -1648,7 +1671,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         jw3 = wp.mat33(0.0)
                         jw4 = wp.mat33(0.0)
                         done = int(-2)  # noqa: UP018 (a typed, mutable Warp local)
-                        for j in range(lane, n_joints, wp.static(lanes)):
+                        j = lane
+                        while j < n_joints:
                             if b_rel[s, j] + b_rel[s, j + 1] > 0:
                                 whole = True  # with ``skip_unread``, for the chain's ends only
                                 if wp.static(skip_unread):
@@ -1662,6 +1686,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j,
                                                wp.static(not coop), False, whole, jw1, jw2, jw3,
                                                jw4)
+                            j += wp.static(lanes)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1674,7 +1699,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 col = N_PHASES + 2 + step * substeps + sub
                                 prof[s, col] = prof[s, col] + wp.int64(1)
                         # each changed joint's own terms ...
-                        for j in range(t_lo + lane, t_hi + 1, wp.static(lanes)):
+                        j = t_lo + lane
+                        while j < t_hi + 1:
                             m = j_mask[s, j]
                             f = j_fix[s, j]
                             af = mul_servo(load66(j_d, s, j), f, 0)
@@ -1687,6 +1713,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
                             if wp.static(store_masked):
                                 j_dm[s, j] = mask_sym(load66(j_d, s, j), m)
+                            j += wp.static(lanes)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1699,7 +1726,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         # stores with a loop each, 748 with one).
                         n_top = mid - top
                         steps_t = end_steps(lane, wp.static(lanes), n_top, n_top + bot - mid)
-                        for t in range(steps_t[0], steps_t[1]):
+                        t = steps_t[0]
+                        while t < steps_t[1]:
                             j = top + t
                             nb = j - 1  # the neighbour already factored
                             edge = j
@@ -1721,6 +1749,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     cb = wp.transpose(cb)
                                 dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
                             factor(j_l, j_y, s, j, dm, rhs)
+                            t += 1
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1758,7 +1787,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         if lane != 0:
                             peak = 0.0
                         steps_u = end_steps(lane, wp.static(lanes), mid, n_joints - 1)
-                        for u in range(steps_u[0], steps_u[1]):
+                        u = steps_u[0]
+                        while u < steps_u[1]:
                             j = mid - 1 - u
                             nb = j + 1  # the neighbour already solved, towards the middle
                             edge = j + 1
@@ -1770,6 +1800,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                               back_solve(j_l, j_x, j_y, j_lam, s, j, edge,
                                                          j_lam[s, nb]),
                                               j_kind[s, j])
+                            u += 1
                         if wp.static(coop):
                             lane_peak[s, lane] = peak
                             snake_sync(wp.static(lanes))
@@ -1782,7 +1813,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         # a contact that the joints would pull away from lets go; one whose
                         # tangential reaction exceeds the static cone slides (dynamic friction:
                         # velocity pass)
-                        for i in range(lane, n_seg, wp.static(lanes)):
+                        i = lane
+                        while i < n_seg:
                             released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                             if b_f[s, 2 * i] > 0.0:
                                 pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
@@ -1811,6 +1843,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     # them)
                                     span = span_of(span, wp.max(i - 1, 0), wp.min(i, n_joints - 1))
                             b_rel[s, i] = released
+                            i += wp.static(lanes)
                         # clamping every servo over its limit at once overshoots (with its
                         # neighbours clamped too, most would then carry their joints past their
                         # targets): only those at least halfway from the limit to the worst excess
@@ -1829,11 +1862,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if sweep == 0:
-                            for i in range(n_seg):
+                            i = int(0)  # noqa: UP018, RUF046
+                            while i < n_seg:
                                 if b_rel[s, i] != 0:
                                     check_rows = 0
+                                i += 1
                         # active set: motor torque limits, then angle limits of unpowered axes
-                        for j in range(lane, n_joints, wp.static(lanes)):
+                        j = lane
+                        while j < n_joints:
                             changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                             if check_rows != 0:
                                 lam = j_lam[s, j]
@@ -1895,6 +1931,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     # its rows touch its neighbours' too
                                     span = span_of(span, wp.max(j - 1, 0),
                                                    wp.min(j + 1, n_joints - 1))
+                            j += wp.static(lanes)
                         # which terms the next sweep recomputes (the span of every lane's
                         # changes) and where it refactors from (that span and the middle)
                         if wp.static(coop):
@@ -1916,13 +1953,15 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     # sphere more than STEP_TURN_MAX, the whole step is scaled back (a damped
                     # Newton step: held normals and sticking contact points still do not move)
                     turn = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
-                    for i in range(lane, n_seg, wp.static(lanes)):
+                    i = lane
+                    while i < n_seg:
                         imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
                         dtheta = held_turn(load33(b_la, s, i), load33(b_aa, s, i), imp)
                         turn = wp.max(turn, wp.length(dtheta))
                         if wp.static(keep_push):
                             b_imp[s, i] = imp
                             b_turn[s, i] = dtheta
+                        i += wp.static(lanes)
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))  # every lane has read the sweep's peaks
                         lane_peak[s, lane] = turn
@@ -1933,7 +1972,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     if turn > STEP_TURN_MAX:
                         damp = STEP_TURN_MAX / turn
                         cut = 1
-                    for i in range(lane, n_seg, wp.static(lanes)):
+                    i = lane
+                    while i < n_seg:
                         if wp.static(keep_push):
                             imp = b_imp[s, i]
                         else:
@@ -1962,8 +2002,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             # previous positions move with it (the velocity stays the first's)
                             xps[s, i] = xps[s, i] + dx_lin + dx_ang
                             qps[s, i] = rotate_by(qps[s, i], dtheta)
+                        i += wp.static(lanes)
                     if newton == 0:  # the servos: the first step's impulses
-                        for j in range(lane, n_joints, wp.static(lanes)):
+                        j = lane
+                        while j < n_joints:
                             lam = j_lam[s, j]
                             kind = j_kind[s, j]
                             sat = wp.vec2(0.0, 0.0)
@@ -1979,14 +2021,17 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     if ratio > 1.05:
                                         servo_over += 1.0
                             j_sat[s, j] = sat
+                            j += wp.static(lanes)
                     if wp.static(coop):
                         snake_sync(wp.static(lanes))
                     if wp.static(profile):
                         t_mark = tick(prof, s, lane, PH_APPLY, t_mark)
                     if newton == 0:
                         past = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
-                        for j in range(n_joints):  # every lane, after the barrier: the same
+                        j = int(0)  # noqa: UP018, RUF046
+                        while j < n_joints:  # every lane, after the barrier: the same
                             past = past + past_limit(qs[s, j], qs[s, j + 1], tan_resolve)
+                            j += 1
                         if past == 0 and cut == 0:
                             break
 
@@ -2023,13 +2068,15 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     t_mark = tick(prof, s, lane, PH_SELF_CONTACTS, t_mark)
 
                 # ---- velocities from positions
-                for i in range(lane, n_seg, wp.static(lanes)):
+                i = lane
+                while i < n_seg:
                     vs[s, i] = (xs[s, i] - xps[s, i]) * inv_h
                     dq = qs[s, i] * wp.quat_inverse(qps[s, i])
                     w = wp.vec3(dq[0], dq[1], dq[2]) * (2.0 * inv_h)
                     if dq[3] < 0.0:
                         w = -w
                     ws[s, i] = w
+                    i += wp.static(lanes)
                 if wp.static(coop):
                     snake_sync(wp.static(lanes))
                 if wp.static(profile):
