@@ -1,7 +1,7 @@
 """The loop variants timed in this folder: trees of feade0c with some of its ``range`` loops in
 ``snakewarp/physics/_kernels.py`` rewritten as ``while`` loops (by line in feade0c's file).
 
-    python docs/results/h200-2026-12-25/loop_variants.py   # from the root: writes _v1 ... _g4
+    python docs/results/h200-2026-12-25/loop_variants.py   # from the root: writes _v1 ... _k1836
 
 The same rewrite of every group gives 43362bd's kernel file (less its module docstring's note);
 of F, G1 and G2, 98cb67d's (the one kept).
@@ -16,7 +16,9 @@ G2 = [1557, 1618]  # the joint rows, the held inverse masses
 G3 = [1651, 1677, 1702, 1761]  # the sweeps: Gram blocks, terms, recursion, back substitution
 G4 = [1785, 1832, 1836]  # the sweeps: contact release, first-sweep check, active set
 TREES = {"_v1": F, "_v2": G1 + G2 + G3 + G4, "_v3": [820, 1088, 1168] + G1 + G2 + G3 + G4,
-         "_g1": F + G1, "_g2": F + G2, "_g3": F + G3, "_g4": F + G4}
+         "_g1": F + G1, "_g2": F + G2, "_g3": F + G3, "_g4": F + G4,
+         # not yet timed: the kept tree with one of the sweeps' loops more each
+         **{f"_k{n}": F + G1 + G2 + [n] for n in G3 + G4}}
 
 
 def to_while(src: list[str], n: int) -> None:
