@@ -68,7 +68,7 @@ functions, are ``while`` loops: Warp makes a ``range`` of a count known at run t
 makes 5.0 % fewer instructions, the same bits. Inside the sweeps (the Gram blocks, the terms,
 the recursion, the back substitution, the active set) they stay ``range`` loops: there
 ``while`` loops made 3.7 % fewer CPU instructions still, but one thread a snake 3 % slower on
-an H200 (physics README, "While loops").
+an H200 (physics README, "The masked blocks where they are read, and while loops").
 """
 
 from __future__ import annotations
