@@ -103,18 +103,22 @@ targets() {  # the open speed targets, the fast_math build (the default) then th
   step lanes python3 bench/lanes.py --pops 200 1056 4000 --lanes 1 4 8 16
   step lanes_precise python3 bench/lanes.py --pops 200 1056 --lanes 1 8 16 --precise
 }
-compile_all() {  # the kernels ab and check load, each in a process of its own, all at once
+compile_all() {  # the kernels ab and check launch, each in a process of its own, all at once
+  # (a block size is a compile of its own, so each is loaded by a launch of the same population
+  # and lanes as theirs: "device snakes lanes [audit]", lanes 0 for the default launch)
   local load="import sys, numpy as np; from snakewarp.physics import simulate; \
-a = np.zeros((8, 1, 14, 2), np.float32); d, l, *audit = sys.argv[1:]; \
-simulate(a, device=d, lanes=int(l), **({'audit': True} if audit else {}))"
-  local t0=$SECONDS pids=()
-  for v in "cuda:0 16" "cuda:0 8" "cuda:0 4" "cuda:0 1" "cuda:0 8 audit" "cpu 1"; do
-    python3 -c "$load" $v >>"$OUT/log.txt" 2>&1 & pids+=($!)
+d, p, l, *audit = sys.argv[1:]; a = np.zeros((int(p), 1, 14, 2), np.float32); \
+simulate(a, device=d, lanes=int(l) or None, **({'audit': True} if audit else {}))"
+  local t0=$SECONDS pids=() launches="cuda:0 200 0|cuda:0 2000 0|cuda:0 20000 0|cuda:0 2000 1"
+  launches+="|cuda:0 400 8|cuda:0 400 16"  # ab's populations, same_bits' lanes
+  local IFS="|" own="$launches|cuda:0 400 4|cuda:0 8 8 audit|cpu 8 1"  # and check's
+  for v in $own; do
+    (IFS=" "; python3 -c "$load" $v >>"$OUT/log.txt" 2>&1) & pids+=($!)
   done
   if [ -d _baseline ]; then
-    for v in "cuda:0 16" "cuda:0 8" "cuda:0 1"; do
-      (cd _baseline && PYTHONPATH=/tmp/site:$PWD python3 -c "$load" $v >>"$OUT/log.txt" 2>&1) &
-      pids+=($!)
+    for v in $launches; do
+      (cd _baseline && IFS=" " && PYTHONPATH=/tmp/site:$PWD python3 -c "$load" $v \
+        >>"$OUT/log.txt" 2>&1) & pids+=($!)
     done
   fi
   wait "${pids[@]}"
