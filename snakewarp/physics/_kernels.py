@@ -62,13 +62,12 @@ Servos act as ODE's joint motors: each substep the actuated angle is asked to mo
 ``angle0 + servo_gain * (desired - angle0) * h`` (``angle0`` at the start of the substep), with
 the row's multiplier limited to ``max_torque * h^2`` (an impulse of ``max_torque * h``).
 
-The loops over spheres and joints outside the active-set sweeps, and those of the contact
-functions, are ``while`` loops: Warp makes a ``range`` of a count known at run time a
-``range_t`` that tests its step's sign at every iteration; as ``while`` loops the CPU kernel
-makes 5.0 % fewer instructions, the same bits. Inside the sweeps (the Gram blocks, the terms,
-the recursion, the back substitution, the active set) they stay ``range`` loops: there
-``while`` loops made 3.7 % fewer CPU instructions still, but one thread a snake 3 % slower on
-an H200 (physics README, "The masked blocks where they are read, and while loops").
+The loops over spheres, joints and the recursion's steps are ``while`` loops: Warp makes a
+``range`` of a count known at run time a ``range_t`` that tests its step's sign at every
+iteration; as ``while`` loops the CPU kernel makes 8 % fewer instructions, the same bits. The
+back substitution's loop alone stays a ``range`` loop: as a ``while`` loop it made one thread a
+snake 3 % slower on an H200, where the others cost nothing (physics README, "The masked blocks
+where they are read, and while loops", and "The sweeps' loops").
 """
 
 from __future__ import annotations
@@ -1674,7 +1673,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         jw3 = wp.mat33(0.0)
                         jw4 = wp.mat33(0.0)
                         done = int(-2)  # noqa: UP018 (a typed, mutable Warp local)
-                        for j in range(lane, n_joints, wp.static(lanes)):
+                        j = lane
+                        while j < n_joints:
                             if b_rel[s, j] + b_rel[s, j + 1] > 0:
                                 whole = True  # with ``skip_unread``, for the chain's ends only
                                 if wp.static(skip_unread):
@@ -1688,6 +1688,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     chain_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, j_d, j_b, s, j,
                                                wp.static(not coop), False, whole, jw1, jw2, jw3,
                                                jw4)
+                            j += wp.static(lanes)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1700,7 +1701,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                 col = N_PHASES + 2 + step * substeps + sub
                                 prof[s, col] = prof[s, col] + wp.int64(1)
                         # each changed joint's own terms ...
-                        for j in range(t_lo + lane, t_hi + 1, wp.static(lanes)):
+                        j = t_lo + lane
+                        while j < t_hi + 1:
                             m = j_mask[s, j]
                             f = j_fix[s, j]
                             af = mul_servo(load66(j_d, s, j), f, 0)
@@ -1713,6 +1715,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             j_rhs[s, j] = wp.cw_mul(m, -j_c[s, j] - af) + wp.cw_mul(ONES6 - m, f)
                             if wp.static(store_masked):
                                 j_dm[s, j] = mask_sym(load66(j_d, s, j), m)
+                            j += wp.static(lanes)
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1725,7 +1728,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         # stores with a loop each, 748 with one).
                         n_top = mid - top
                         steps_t = end_steps(lane, wp.static(lanes), n_top, n_top + bot - mid)
-                        for t in range(steps_t[0], steps_t[1]):
+                        t = steps_t[0]
+                        while t < steps_t[1]:
                             j = top + t
                             nb = j - 1  # the neighbour already factored
                             edge = j
@@ -1747,6 +1751,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     cb = wp.transpose(cb)
                                 dm, rhs = couple(j_l, j_x, j_y, s, nb, edge, cb, dm, rhs)
                             factor(j_l, j_y, s, j, dm, rhs)
+                            t += 1
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if wp.static(profile):
@@ -1808,7 +1813,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         # a contact that the joints would pull away from lets go; one whose
                         # tangential reaction exceeds the static cone slides (dynamic friction:
                         # velocity pass)
-                        for i in range(lane, n_seg, wp.static(lanes)):
+                        i = lane
+                        while i < n_seg:
                             released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                             if b_f[s, 2 * i] > 0.0:
                                 pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
@@ -1837,6 +1843,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     # them)
                                     span = span_of(span, wp.max(i - 1, 0), wp.min(i, n_joints - 1))
                             b_rel[s, i] = released
+                            i += wp.static(lanes)
                         # clamping every servo over its limit at once overshoots (with its
                         # neighbours clamped too, most would then carry their joints past their
                         # targets): only those at least halfway from the limit to the worst excess
@@ -1855,11 +1862,14 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         if wp.static(coop):
                             snake_sync(wp.static(lanes))
                         if sweep == 0:
-                            for i in range(n_seg):
+                            i = int(0)  # noqa: UP018, RUF046
+                            while i < n_seg:
                                 if b_rel[s, i] != 0:
                                     check_rows = 0
+                                i += 1
                         # active set: motor torque limits, then angle limits of unpowered axes
-                        for j in range(lane, n_joints, wp.static(lanes)):
+                        j = lane
+                        while j < n_joints:
                             changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                             if check_rows != 0:
                                 lam = j_lam[s, j]
@@ -1921,6 +1931,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                                     # its rows touch its neighbours' too
                                     span = span_of(span, wp.max(j - 1, 0),
                                                    wp.min(j + 1, n_joints - 1))
+                            j += wp.static(lanes)
                         # which terms the next sweep recomputes (the span of every lane's
                         # changes) and where it refactors from (that span and the middle)
                         if wp.static(coop):
