@@ -48,6 +48,9 @@ step() {  # step NAME COMMAND...: run, log, time
   echo "== $name: rc=$? in $((SECONDS - t0)) s" >>"$OUT/log.txt"
 }
 git rev-parse HEAD >"$OUT/commit.txt" 2>/dev/null || true
+# the kernel's own hash (what runs' meta.json record): the device copy's git HEAD can be stale
+python3 -c "from snakewarp.physics import physics_fingerprint; print(physics_fingerprint())" \
+  >"$OUT/physics.txt" 2>/dev/null || true
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader >"$OUT/gpu.txt"
 cat "$OUT/gpu.txt"
 speed() {  # most important first: a call may be taken back before its end
