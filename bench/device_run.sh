@@ -114,7 +114,7 @@ d, p, l, *audit = sys.argv[1:]; a = np.zeros((int(p), 1, 14, 2), np.float32); \
 simulate(a, device=d, lanes=int(l) or None, **({'audit': True} if audit else {}))"
   local t0=$SECONDS pids=() launches="cuda:0 200 0|cuda:0 2000 0|cuda:0 20000 0|cuda:0 2000 1"
   launches+="|cuda:0 400 8|cuda:0 400 16"  # ab's populations, same_bits' lanes
-  local IFS="|" own="$launches|cuda:0 400 4|cuda:0 8 8 audit|cpu 8 1"  # and check's
+  local IFS="|" own="$launches|cuda:0 400 4|cuda:0 1024 0 audit|cpu 8 1"  # and check's
   for v in $own; do
     (IFS=" "; python3 -c "$load" $v >>"$OUT/log.txt" 2>&1) & pids+=($!)
   done
