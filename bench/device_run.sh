@@ -112,16 +112,16 @@ compile_all() {  # the kernels ab and check launch, each in a process of its own
   local load="import sys, numpy as np; from snakewarp.physics import simulate; \
 d, p, l, *audit = sys.argv[1:]; a = np.zeros((int(p), 1, 14, 2), np.float32); \
 simulate(a, device=d, lanes=int(l) or None, **({'audit': True} if audit else {}))"
-  local t0=$SECONDS pids=() launches="cuda:0 200 0|cuda:0 2000 0|cuda:0 20000 0|cuda:0 2000 1"
-  launches+="|cuda:0 400 8|cuda:0 400 16"  # ab's populations, same_bits' lanes
-  local IFS="|" own="$launches|cuda:0 400 4|cuda:0 1024 0 audit|cpu 8 1"  # and check's
-  for v in $own; do
-    (IFS=" "; python3 -c "$load" $v >>"$OUT/log.txt" 2>&1) & pids+=($!)
+  local t0=$SECONDS pids=() v
+  local launches=("cuda:0 200 0" "cuda:0 2000 0" "cuda:0 20000 0"  # ab's populations
+                  "cuda:0 2000 1" "cuda:0 400 8" "cuda:0 400 16")  # same_bits' lanes
+  for v in "${launches[@]}" "cuda:0 400 4" "cuda:0 1024 0 audit" "cpu 8 1"; do  # and check's
+    python3 -c "$load" $v >>"$OUT/log.txt" 2>&1 & pids+=($!)
   done
   if [ -d _baseline ]; then
-    for v in $launches; do
-      (cd _baseline && IFS=" " && PYTHONPATH=/tmp/site:$PWD python3 -c "$load" $v \
-        >>"$OUT/log.txt" 2>&1) & pids+=($!)
+    for v in "${launches[@]}"; do
+      (cd _baseline && PYTHONPATH=/tmp/site:$PWD python3 -c "$load" $v >>"$OUT/log.txt" 2>&1) &
+      pids+=($!)
     done
   fi
   wait "${pids[@]}"
