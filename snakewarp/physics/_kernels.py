@@ -78,26 +78,34 @@ from typing import Any
 import warp as wp
 
 #: two-index array access as the kernel uses it (every index in range, none negative: no
-#: wrapping of negative indices, and the byte offset from unsigned 32x32-bit products), more
-#: specialised than Warp's own templates for ``wp.array2d`` (``array_t``), so that the
-#: generated code's ``wp::address`` and ``wp::array_store`` pick it: fewer instructions for
-#: each address, and fewer registers to hold them (``simulate_kernel``'s ``lean_index``)
+#: wrapping of negative indices), more specialised than Warp's own templates for
+#: ``wp.array2d`` (``array_t``), so that the generated code's ``wp::address`` and
+#: ``wp::array_store`` pick it: fewer instructions for each address, and fewer registers to
+#: hold them (``simulate_kernel``'s ``lean_index``). ``{offset}`` is the byte offset of
+#: element (i, j): ``INDEXING_CPU``'s from unsigned 32x32->64-bit products; ``INDEXING_CUDA``'s
+#: one unsigned 32-bit sum, for arrays whose every offset is below 4 GiB
+#: (``OFFSET32_LIMIT``; ``_simulate.lean_index`` checks)
 INDEXING_SRC = """
-namespace wp {
+namespace wp {{
 template <typename T> inline CUDA_CALLABLE T* address(const array_t<T>& buf, int i, int j)
-{
-    return reinterpret_cast<T*>(reinterpret_cast<char*>(buf.data)
-                                + size_t(unsigned(i)) * unsigned(buf.strides[0])
-                                + size_t(unsigned(j)) * unsigned(buf.strides[1]));
-}
+{{
+    return reinterpret_cast<T*>(reinterpret_cast<char*>(buf.data) + {offset});
+}}
 template <typename T> inline CUDA_CALLABLE void array_store(const array_t<T>& buf, int i, int j,
                                                             T value)
-{
+{{
     element_store(address(buf, i, j), value, buf, 2);
-}
-}  // namespace wp
+}}
+}}  // namespace wp
 """
-INDEXING = wp.ModuleBuildOptions(extra_cuda_preamble=INDEXING_SRC, extra_cpu_preamble=INDEXING_SRC)
+INDEXING_CPU = INDEXING_SRC.format(offset="size_t(unsigned(i)) * unsigned(buf.strides[0])"
+                                          " + size_t(unsigned(j)) * unsigned(buf.strides[1])")
+INDEXING_CUDA = INDEXING_SRC.format(offset="(unsigned(i) * unsigned(buf.strides[0])"
+                                           " + unsigned(j) * unsigned(buf.strides[1]))")
+#: bytes an element's offset must stay below for ``INDEXING_CUDA`` (2^32)
+OFFSET32_LIMIT = 1 << 32
+INDEXING = wp.ModuleBuildOptions(extra_cuda_preamble=INDEXING_CUDA,
+                                 extra_cpu_preamble=INDEXING_CPU)
 
 wp.set_module_options({"enable_backward": False})
 
@@ -1381,13 +1389,13 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     joints' D_j that their solve never reads (``read_rows``; the same bits, 3.7 % fewer CPU
     instructions); GPUs build without it (a branch on the joint, which would split the lanes
     of a snake).
-    ``lean_index`` (what the CPU and the GPUs' lanes run): the scratch arrays' addresses by
-    ``INDEXING`` instead of Warp's indexing (the same bits on the CPU and at 2, 4, 8 and 16
-    lanes on an H200; 0.93x the CPU's instructions; at 8 lanes 0.87x the machine code and 0.88x
-    the spill stores, 1.19x at 2,000 snakes; physics README, "Leaner addresses"). One thread a
-    snake on a GPU builds without it: there nvcc then fuses some products differently (20 of
-    2,000 snakes took other paths), and one thread must round as the lanes do, or results
-    would depend on the population's size.
+    ``lean_index`` (what every launch runs whose two-index arrays have all their elements
+    within 4 GiB of their starts, ``_simulate.lean_index``): the two-index arrays'
+    addresses by ``INDEXING`` instead of Warp's indexing: the same bits on the CPU and on an
+    H200 at one thread a snake and at 2, 4, 8 and 16 lanes; 0.93x the CPU's instructions; on
+    a GPU 0.80x the machine code and a third of the spill stores, 1.22x at 2,000 snakes and
+    1.32x at 20,000 (physics README, "Leaner addresses"). (64-bit offsets on a GPU, tried
+    first, made one thread a snake round differently from the lanes.)
     """
     coop = lanes > 1
     m33 = MAT34 if padded else wp.mat33

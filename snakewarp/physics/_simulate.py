@@ -11,7 +11,13 @@ from typing import Literal
 import numpy as np
 import warp as wp
 
-from snakewarp.physics._kernels import CONTACTS_PER_SEGMENT, MAT34, PHASES, simulate_kernel
+from snakewarp.physics._kernels import (
+    CONTACTS_PER_SEGMENT,
+    MAT34,
+    OFFSET32_LIMIT,
+    PHASES,
+    simulate_kernel,
+)
 from snakewarp.scene import Scene
 from snakewarp.snake import SnakeConfig
 
@@ -411,11 +417,21 @@ def kernel_options(cpu: bool, lanes: int) -> dict[str, bool]:
     GPUs (1.05x at 200 snakes on an H100, and fewer spills), the other way round on the CPU
     (1.4 % and 2.0 % fewer instructions); the spheres' impulses kept (1.4 % fewer
     instructions; 3-5 % more spills on a GPU), the unread Gram entries left out (3.7 %) and
-    the masks' products by 1 (3.7 %) on the CPU only; the lean addresses on the CPU and on
-    GPUs with lanes (one thread a snake on a GPU then rounds differently from the lanes)."""
+    the masks' products by 1 (3.7 %) on the CPU only. (The lean addresses are every launch's
+    where its arrays allow them: ``lean_index``.)"""
     return {"store_masked": stores_masked_blocks(cpu, lanes), "padded": not cpu,
-            "carry_gram": cpu, "keep_push": cpu, "skip_unread": cpu, "skip_ones": cpu,
-            "lean_index": cpu or lanes > 1}
+            "carry_gram": cpu, "keep_push": cpu, "skip_unread": cpu, "skip_ones": cpu}
+
+
+def lean_index(cpu: bool, arrays: list) -> bool:
+    """``simulate_kernel``'s ``lean_index`` for a launch on the CPU (``cpu``) or a GPU with
+    these arguments: the CPU's lean addresses are 64-bit; a CUDA build's are 32-bit
+    (``_kernels.INDEXING_CUDA``), so every element of each two-index array among ``arrays``
+    must start less than ``OFFSET32_LIMIT`` bytes (4 GiB) from the array's data, else it
+    takes Warp's indexing (the same bits); other arguments are not looked at."""
+    return cpu or all(
+        sum((n - 1) * abs(t) for n, t in zip(arr.shape, arr.strides)) < OFFSET32_LIMIT
+        for arr in arrays if isinstance(arr, wp.array) and arr.ndim == 2 and arr.size)
 
 
 def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.ndarray,
@@ -439,8 +455,6 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     else:
         lanes = lanes or 1
     opts = kernel_options(dev.is_cpu, lanes)
-    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit, **opts)
-    _ensure_loaded(kernel, device, block_dim)
     n = snake.n_segments
 
     def z(shape, dtype):
@@ -522,7 +536,10 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
             d_prof,
         ]
 
-    if wp.get_device(device).is_cpu:
+    kernel = simulate_kernel(lanes, profile, snake.fast_math and not dev.is_cpu, audit,
+                             lean_index=lean_index(dev.is_cpu, args(0)), **opts)
+    _ensure_loaded(kernel, device, block_dim)
+    if dev.is_cpu:
         # Warp's CPU blocks keep their shared memory in a process-wide slot: one thread at a time
         n_threads = 1 if lanes > 1 else max(1, min(pop, threads or os.cpu_count() or 1))
         bounds = np.linspace(0, pop, n_threads + 1).astype(int)

@@ -407,12 +407,10 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     assert [sim.stores_masked_blocks(on_cpu, lanes) for on_cpu, lanes in
             [(True, 1), (True, 16), (False, 1), (False, 8)]] == [False, False, False, True]
     assert options(True, 1) == {"store_masked": False, "padded": False, "carry_gram": True,
-                                "keep_push": True, "skip_unread": True, "skip_ones": True,
-                                "lean_index": True}
+                                "keep_push": True, "skip_unread": True, "skip_ones": True}
     assert options(False, 1) == {"store_masked": False, "padded": True, "carry_gram": False,
-                                 "keep_push": False, "skip_unread": False, "skip_ones": False,
-                                 "lean_index": False}
-    assert options(False, 8)["store_masked"] and options(False, 8)["lean_index"]
+                                 "keep_push": False, "skip_unread": False, "skip_ones": False}
+    assert options(False, 8)["store_masked"]
     assert sim.scratch_bytes(snake, 1, True) == sim.scratch_bytes(snake, 1) + 2 * 14 * 144
     extra = (3 * snake.n_segments + snake.n_joints) * 12  # a fourth float a row
     assert sim.scratch_bytes(snake, 1, padded=True) == sim.scratch_bytes(snake, 1) + extra
