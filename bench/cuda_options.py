@@ -72,6 +72,8 @@ VARIANTS = {
     "lanes2": Variant("2 lanes a snake", lanes=2),
     "lanes2_reg200": Variant("2 lanes a snake, at most 200 registers (10 warps an SM)",
                              max_registers=200, lanes=2),
+    "lanes2_reg168": Variant("2 lanes a snake, at most 168 registers (12 warps an SM)",
+                             max_registers=168, lanes=2),
     "computed": Variant("masked blocks computed where used, every shape", store_masked=False),
     "stored": Variant("masked blocks stored, every shape", store_masked=True),
 }

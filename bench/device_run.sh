@@ -234,6 +234,6 @@ case "${1:-all}" in
       --mujoco-max-pop 0
     check ;;
   options) step cuda_options python3 bench/cuda_options.py --pops 200 2000 20000 --steps 30 \
-    --variants stored computed precise shared reg168 lanes2 lanes2_reg200 ;;
+    --variants stored computed precise shared reg168 lanes2 lanes2_reg200 lanes2_reg168 ;;
 esac
 cat "$OUT/log.txt"
