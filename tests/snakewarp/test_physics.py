@@ -403,6 +403,9 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     with monkeypatch.context() as m:
         m.setattr(sim, "kernel_options", lambda _cpu, lanes: options(False, lanes))
         assert np.array_equal(cpu, run())
+        # and with Warp's own indexing, what a GPU launch takes past 4 GiB an array
+        m.setattr(sim, "lean_index", lambda _cpu, _arrays: False)
+        assert np.array_equal(cpu, run())
     # the default (``_MASKED = "auto"``): stored on GPUs at several threads a snake only
     assert [sim.stores_masked_blocks(on_cpu, lanes) for on_cpu, lanes in
             [(True, 1), (True, 16), (False, 1), (False, 8)]] == [False, False, False, True]
