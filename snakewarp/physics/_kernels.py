@@ -1392,10 +1392,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     ``lean_index`` (what every launch runs whose two-index arrays have all their elements
     within 4 GiB of their starts, ``_simulate.lean_index``): the two-index arrays'
     addresses by ``INDEXING`` instead of Warp's indexing: the same bits on the CPU and on an
-    H200 at one thread a snake and at 2, 4, 8 and 16 lanes; 0.93x the CPU's instructions; on
-    a GPU 0.80x the machine code and a third of the spill stores, 1.22x at 2,000 snakes and
-    1.32x at 20,000 (physics README, "Leaner addresses"). (64-bit offsets on a GPU, tried
-    first, made one thread a snake round differently from the lanes.)
+    H200 and an H100 at one thread a snake and at 2, 4, 8 and 16 lanes; 0.93x the CPU's
+    instructions; on a GPU 0.80x the machine code and a tenth to a third of the spill stores,
+    on an H200 1.45x at 2,000 snakes (8 lanes) and 1.32x at 20,000 (one thread a snake)
+    (physics README, "Leaner addresses", "32-bit offsets on GPUs"). (64-bit offsets on a GPU,
+    tried first, made one thread a snake round differently from the lanes.)
     """
     coop = lanes > 1
     m33 = MAT34 if padded else wp.mat33
