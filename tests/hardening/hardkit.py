@@ -637,7 +637,8 @@ def timed_reference(cmd: list[str], out: Path, cwd: Path = ROOT,
 def kill_delays(startup_s: float, n_kills: int, records: int,
                 p_startup: float = 0.2) -> Callable[[np.random.Generator], tuple[bool, float]]:
     """Random kill moments: with probability ``p_startup`` anywhere in the start-up (imports,
-    opening the run; seconds after launch), else a random number of generations after the
+    opening the run; seconds after launch, and at the launch's first record at the latest:
+    :func:`kill_and_resume`), else a random number of generations after the
     process first wrote a record (a float: whole generations counted in records, the fraction
     timed), within a window sized from the reference's ``records`` so that ``n_kills`` kills
     always land before the end: a launch advances at most the window plus 2 records
@@ -693,7 +694,7 @@ def kill_and_resume(first: list[str], again: list[str], out: Path, n_kills: int,
             after_write, d = delay(rng)
             deadline = None if after_write else launched + d
             whole, frac = int(d), d - int(d)
-            seen, last_at, gap = before, launched, None
+            seen, last_at, gap, stop_at = before, launched, None, before + 1
             while proc.poll() is None:
                 now = time.perf_counter()
                 if deadline is None:
@@ -705,8 +706,8 @@ def kill_and_resume(first: list[str], again: list[str], out: Path, n_kills: int,
                         # ``frac`` of a generation later, or at the next record at the latest
                         deadline = now + frac * (gen_s if gap is None else gap)
                         stop_at = seen + 1
-                elif after_write and records_written(out) >= stop_at:
-                    break
+                elif records_written(out) >= stop_at:  # the next record, or a start-up
+                    break  # kill's first: a resumed launch may start faster than the reference
                 if deadline is not None and now >= deadline:
                     break
                 time.sleep(0.002)
