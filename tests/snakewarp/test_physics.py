@@ -382,9 +382,9 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     (``kernel_options``: the 3x3 blocks padded to 3x4, which GPUs read as three 16-byte words;
     the Gram products not carried from joint to joint; the spheres' impulses in the step not
     kept from its check for the update; every entry of the Gram blocks made, read or not; the
-    masks' products made where they are 1; at one thread a snake Warp's own indexing, not
-    ``INDEXING``; with several threads a snake the masked blocks stored). Tables
-    that make the held contacts and the active set change in every sweep (bang-bang, random,
+    masks' products made where they are 1; with several threads a snake the masked blocks
+    stored), with the lean addresses (``INDEXING``) and with Warp's own indexing, which a GPU
+    launch takes past 4 GiB an array (``lean_index``). Tables that make the held contacts and the active set change in every sweep (bang-bang, random,
     non-finite; boxes; a dead joint)."""
     import snakewarp.physics._simulate as sim
 
