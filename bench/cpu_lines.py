@@ -1,6 +1,7 @@
 """Where the CPU kernel's instructions go: valgrind's count per instruction, by line of _kernels.py.
 
     python bench/cpu_lines.py [--snakes 8] [--steps 60] [--top 40] [--baseline DIR]
+                              [--target haswell]
 
 On this 2-core machine the wall time of the same work moves by 1.8x between runs, so CPU
 changes to the kernel are measured by the instructions they make. This runs ``--snakes``
@@ -17,7 +18,9 @@ total is counted too, in a process of its own, and the ratio printed.
 Valgrind's virtual CPU reports other ISA features than the host, so Warp would compile the
 kernel again under it (about 14 minutes); each run first builds the kernel natively and copies
 the object to the name the process under valgrind looks for (valgrind runs the host's
-instructions). Needs valgrind and llvm-addr2line on the path; about 2 minutes a tree.
+instructions). Valgrind 3.19 cannot run AVX-512: on a host that has it, ``--target haswell``
+builds both trees for an older processor (the counts then are that build's, not comparable with
+a native one's). Needs valgrind and llvm-addr2line on the path; about 2 minutes a tree.
 """
 
 from __future__ import annotations
@@ -49,7 +52,11 @@ def kernel_module():
     from snakewarp.physics._kernels import simulate_kernel
 
     module = simulate_kernel(1).module
-    module.options["cpu_compiler_flags"] = wp.config.cpu_compiler_flags + LINE_TABLES
+    cpu = os.environ.get("CPU_LINES_TARGET", "native")
+    flags = wp.config.cpu_compiler_flags
+    if cpu != "native":  # Warp's clang takes the compiler's own (cc1) option
+        flags = flags.replace("-march=native", f"-target-cpu {cpu}")
+    module.options["cpu_compiler_flags"] = flags + LINE_TABLES
     return module
 
 
@@ -137,9 +144,10 @@ def python_lines(cpp: str) -> list[tuple[str, int, str]]:
     return out
 
 
-def profile(root: Path, snakes: int, steps: int) -> tuple[int, dict]:
-    """(the kernel's instructions, {table: Counter}) for the tree at ``root``."""
-    env = tree_env(root, ROOT)
+def profile(root: Path, snakes: int, steps: int, target: str) -> tuple[int, dict]:
+    """(the kernel's instructions, {table: Counter}) for the tree at ``root``, its CPU build
+    for the processor ``target`` (clang's name, or "native": this host's)."""
+    env = dict(tree_env(root, ROOT), CPU_LINES_TARGET=target)
     me = [sys.executable, str(Path(__file__).resolve()), "--child", "--snakes", str(snakes),
           "--steps", str(steps)]
     with tempfile.TemporaryDirectory() as tmp:
@@ -191,6 +199,9 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=60)
     ap.add_argument("--top", type=int, default=40)
     ap.add_argument("--baseline", type=Path, help="directory of a tree to count beside")
+    ap.add_argument("--target", default="native",
+                    help="the CPU build's processor (clang's name, e.g. haswell where the host "
+                         "has AVX-512, which valgrind 3.19 cannot run)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--info", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -200,11 +211,11 @@ def main() -> None:
     for tool in ("valgrind", "llvm-addr2line", "nm"):
         if shutil.which(tool) is None:
             sys.exit(f"bench/cpu_lines.py: needs {tool} on the path")
-    total, tables = profile(ROOT, args.snakes, args.steps)
-    print(f"# the CPU kernel, {args.snakes} snakes x {args.steps} control steps on one thread: "
-          f"{total:.4g} instructions")
+    total, tables = profile(ROOT, args.snakes, args.steps, args.target)
+    print(f"# the CPU kernel (built for {args.target}), {args.snakes} snakes x {args.steps} "
+          f"control steps on one thread: {total:.4g} instructions")
     if args.baseline is not None:
-        base, _ = profile(args.baseline.resolve(), args.snakes, args.steps)
+        base, _ = profile(args.baseline.resolve(), args.snakes, args.steps, args.target)
         print(f"# {args.baseline}: {base:.4g} instructions; this tree {total / base:.4f}x")
     for name, title in (("line", "innermost line"), ("kernel", "kernel line (call site)"),
                         ("native", "Warp's native helper")):
