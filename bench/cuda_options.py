@@ -10,19 +10,21 @@ stay precise); it is the default (it was not in the twentieth and twenty-first s
 and change only how ptxas places it (``simulate_kernel``'s ``max_registers`` and
 ``shared_spills``) or where it keeps its values (``store_masked``: the default build computes
 the masked blocks where they are used at one thread a snake and stores them at more lanes;
-``stored`` and ``computed`` do one or the other in every shape), so they must end
+``stored`` and ``computed`` do one or the other in every shape; ``prefetch``: the default
+build prefetches the solve's loads one iteration ahead at one thread a snake only, the
+``prefetchN`` variants N ahead in every shape), so they must end
 bit-identical to it; some also force the threads per snake
 (``lanes``), to use the warps that fewer registers let an SM hold. For each variant and
 population the table times one trial at the launch shape ``simulate`` picks (or the variant's
-lanes), with the ratio against the default build measured in the same run, and how far the
-centres of mass end from the default's (0 where the variant is the same arithmetic). Every
+lanes), with the ratio against the default build measured in the same run, how far the
+centres of mass end from the default's (0 where the variant is the same arithmetic) and whether
+they end bit for bit where the default's do. Every
 variant's kernels are compiled first, in parallel processes.
 """
 
 from __future__ import annotations
 
 import argparse
-import functools
 import sys
 import time
 from pathlib import Path
@@ -52,6 +54,7 @@ class Variant(NamedTuple):
     shared_spills: bool = False
     lanes: int | None = None
     store_masked: bool | None = None  # None: ``simulate``'s choice (``stores_masked_blocks``)
+    prefetch: int | None = None  # iterations ahead (0: none); None: ``kernel_options``'s
 
     def build(self, lanes: int, block: int) -> dict:
         """``simulate_kernel``'s build options for ``lanes`` a snake in blocks of ``block``."""
@@ -59,7 +62,8 @@ class Variant(NamedTuple):
                   else self.store_masked)
         return {"max_registers": self.max_registers,
                 "shared_spills": block if self.shared_spills else 0,
-                "store_masked": stored}
+                "store_masked": stored} | (
+                    {} if self.prefetch is None else {"prefetch": self.prefetch})
 
 
 VARIANTS = {
@@ -74,6 +78,11 @@ VARIANTS = {
                              max_registers=200, lanes=2),
     "lanes2_reg168": Variant("2 lanes a snake, at most 168 registers (12 warps an SM)",
                              max_registers=168, lanes=2),
+    "prefetch0": Variant("no prefetches, every shape", prefetch=0),
+    "prefetch1": Variant("the solve's loops prefetch one iteration ahead, every shape",
+                         prefetch=1),
+    "prefetch2": Variant("the solve's loops prefetch two iterations ahead, every shape",
+                         prefetch=2),
     "computed": Variant("masked blocks computed where used, every shape", store_masked=False),
     "stored": Variant("masked blocks stored, every shape", store_masked=True),
 }
@@ -93,8 +102,8 @@ def run_variant(variant: Variant, snake: SnakeConfig, tables: dict[int, np.ndarr
     sim._MASKED = {None: "auto", True: "stored", False: "computed"}[variant.store_masked]
     try:
         for pop, tab in tables.items():
-            sim.simulate_kernel = functools.partial(
-                plain, **variant.build(*shape(variant, pop, sm_count)))
+            build = variant.build(*shape(variant, pop, sm_count))
+            sim.simulate_kernel = lambda *a, _b=build, **kw: plain(*a, **(kw | _b))
             simulate(tab[:, :1], snake, device=device, lanes=variant.lanes)  # load the shape
             t0 = time.perf_counter()
             com = simulate(tab, snake, device=device, lanes=variant.lanes).com[:, -1]
@@ -131,8 +140,8 @@ def main() -> None:
     print(f"# {dev.name} ({args.device}), {args.steps} control steps, warp {wp.__version__}; "
           f"{len(procs)} kernels compiled in {time.perf_counter() - t0:.0f} s")
     print("| build | pop | lanes x block | s / trial | vs default | median end-point distance "
-          "to the default's (m) |")
-    print("|---|---|---|---|---|---|", flush=True)
+          "to the default's (m) | same bits |")
+    print("|---|---|---|---|---|---|---|", flush=True)
     base = None
     for name in names:
         v = VARIANTS[name]
@@ -141,8 +150,9 @@ def main() -> None:
         for pop, (sec, com) in res.items():
             dist = np.median(np.linalg.norm(com[:, :2] - base[pop][1][:, :2], axis=1))
             lanes, block = shape(v, pop, dev.sm_count)
+            same = "yes" if np.array_equal(com, base[pop][1]) else "no"
             print(f"| {v.label} | {pop} | {lanes} x {block} | {sec:.3f} | "
-                  f"{base[pop][0] / sec:.2f}x | {dist:.4f} |", flush=True)
+                  f"{base[pop][0] / sec:.2f}x | {dist:.4f} | {same} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -35,8 +35,8 @@
 #                                      # stalls.tar.xz for bench/stalls.py summarize (~5 min;
 #                                      # SHAPES="pop steps [lanes],..." for others)
 #   bash bench/device_run.sh options   # CUDA builds (masked blocks stored or computed in every
-#                                      # shape, register caps, shared spills, 2 lanes) at 200,
-#                                      # 2,000, 20,000 snakes: time, same results
+#                                      # shape, register caps, shared spills, 2 lanes, prefetches)
+#                                      # at 200, 2,000, 20,000 snakes: time, same results
 # (bench/block_dim.py, the launch-shape sweep, ran in an earlier call: docs/results/h200-*)
 # Every step's output is appended to $OUT/log.txt (few files travel back from the device); a
 # failing step does not stop the others.
@@ -234,6 +234,7 @@ case "${1:-all}" in
       --mujoco-max-pop 0
     check ;;
   options) step cuda_options python3 bench/cuda_options.py --pops 200 2000 20000 --steps 30 \
-    --variants stored computed precise shared reg168 lanes2 lanes2_reg200 lanes2_reg168 ;;
+    --variants stored computed precise shared reg168 lanes2 lanes2_reg200 lanes2_reg168 \
+    prefetch0 prefetch1 prefetch2 ;;
 esac
 cat "$OUT/log.txt"

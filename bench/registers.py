@@ -39,10 +39,11 @@ from bench.trees import tree_env  # noqa: E402
 #: twentieth and twenty-first sessions; the physics README compares its counts) at the launch
 #: shapes the GPU uses (``cuda_launch``: 1 lane per snake for large populations, 4-16 for
 #: small), and precise;
-#: a suffix "/regN" caps the registers at N, "/smemN" spills to shared memory for blocks of N
-#: (``simulate_kernel``'s build options, bench/cuda_options.py), e.g. "1f/reg168"
+#: a suffix "/regN" caps the registers at N, "/smemN" spills to shared memory for blocks of N,
+#: "/pfN" prefetches N iterations ahead (``simulate_kernel``'s build options,
+#: bench/cuda_options.py), e.g. "1f/reg168"
 VARIANTS = "1f,4f,8f,16f,1p"
-BUILDS = {"reg": "max_registers", "smem": "shared_spills"}
+BUILDS = {"reg": "max_registers", "smem": "shared_spills", "pf": "prefetch"}
 
 #: run in the tree under test (its ``snakewarp`` first on sys.path): each variant's PTX path
 _COMPILE = """
@@ -54,7 +55,7 @@ for name, lanes, fast, build in json.loads(sys.argv[2]):
         else {}
     if hasattr(sim, "kernel_options"):  # as simulate launches it on a GPU
         opts |= sim.kernel_options(False, lanes)
-    kernel = k.simulate_kernel(lanes, **opts, **build)
+    kernel = k.simulate_kernel(lanes, **(opts | build))  # a build option over the default
     paths = wp.compile_aot_module(kernel.module, arch=int(sys.argv[3]), module_dir=sys.argv[1],
                                   use_ptx=True)
     out[name] = [str(p) for p in paths]

@@ -302,6 +302,35 @@ def load66(a: wp.array2d(dtype=wp.spatial_matrix), s: int, j: int) -> wp.spatial
     ...
 
 
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const char* p = reinterpret_cast<const char*>(wp::address(a, s, j));
+constexpr int size = static_cast<int>(sizeof(*wp::address(a, s, j)));
+constexpr int words = (size + 31) / 32;
+constexpr int align = (size & -size) < 32 ? (size & -size) : 32;
+#pragma unroll
+for (int k = 0; k < words; ++k)
+    asm volatile("prefetch.global.L1 [%0];" :: "l"(p + 32 * k));
+if (32 - align + size > 32 * words)  // an element that may end in one more sector
+    asm volatile("prefetch.global.L1 [%0];" :: "l"(p + size - 1));
+#else
+if (s < 0 || s >= a.shape[0] || j < 0 || j >= a.shape[1]) {
+    printf("snakewarp prefetch: index (%d, %d) outside an array of shape (%d, %d)\\n",
+           s, j, a.shape[0], a.shape[1]);
+    __builtin_trap();
+}
+#endif
+""")
+def prefetch(a: wp.array2d(dtype=Any), s: int, j: int):
+    """On a GPU, start fetching ``a[s, j]`` into the L1 cache (every 32-byte sector it may
+    span, its array's data on 16-byte words), so that the load that reads it later finds it
+    there. A hint: no value changes (``simulate_kernel``'s ``prefetch``). A wrong index would
+    change no value and go unseen there, so the CPU build, which fetches nothing, checks the
+    index instead and stops the process on one outside the array: the CPU tests of the GPU
+    builds catch a prefetch of another element than the one meant to be read."""
+    ...
+
+
 #: a 3x3 block stored as 3x4 (a fourth, unused float a row): 48 bytes, three 16-byte words
 #: (the GPU builds' ``b_ll``, ``b_la``, ``b_aa``, ``j_g``; ``simulate_kernel``'s ``padded``)
 MAT34 = wp.types.matrix(shape=(3, 4), dtype=float)
@@ -677,6 +706,184 @@ def back_solve(
     lam = upper_solve(load66(j_l, s, j), j_y[s, j] - load66(j_x, s, edge) @ lam_nb)
     j_lam[s, j] = lam
     return lam
+
+
+@wp.func
+def recursion_joint(t: int, top: int, bot: int, n_top: int) -> wp.vec3i:
+    """(joint, neighbour already factored, edge between them) of the recursion's step ``t``:
+    head-side joint ``top + t`` while ``t < n_top``, then tail-side joints from ``bot`` down.
+    For ``prefetch_step``; the recursion writes the same inline, where this call made the
+    16-lane build 1.8 % slower on an H100 (200 snakes; the same instruction count)."""
+    if t >= n_top:
+        j = bot - (t - n_top)
+        return wp.vec3i(j, j + 1, j + 1)
+    return wp.vec3i(top + t, top + t - 1, top + t)
+
+
+@wp.func
+def back_joint(u: int, mid: int) -> wp.vec3i:
+    """(joint, neighbour already solved towards the middle, edge between them) of the back
+    substitution's step ``u``: head-side joint ``mid - 1 - u`` while ``u < mid``, then
+    tail-side joints from ``mid + 1`` on. For ``prefetch_back``; the back substitution writes
+    the same inline (``recursion_joint``)."""
+    if u >= mid:
+        return wp.vec3i(u + 1, u, u + 1)
+    return wp.vec3i(mid - 1 - u, mid - u, mid - u)
+
+
+@wp.func
+def prefetch_gram(
+    j_ra: wp.array2d(dtype=wp.vec3),
+    j_rb: wp.array2d(dtype=wp.vec3),
+    j_g: wp.array2d(dtype=Any),
+    b_ll: wp.array2d(dtype=Any),
+    b_la: wp.array2d(dtype=Any),
+    b_aa: wp.array2d(dtype=Any),
+    b_rel: wp.array2d(dtype=int),
+    s: int,
+    j: int,
+    first_body: bool,
+):
+    """``prefetch`` what ``chain_gram`` reads for joint j, if its blocks change: its rows and
+    the inverse masses of body j + 1 (of body j too with ``first_body``, where no earlier
+    iteration of the thread asked for them)."""
+    if b_rel[s, j] + b_rel[s, j + 1] > 0:
+        prefetch(j_ra, s, j)
+        prefetch(j_rb, s, j)
+        prefetch(j_g, s, j)
+        for b in range(2):
+            if b == 1 or first_body:
+                prefetch(b_ll, s, j + b)
+                prefetch(b_la, s, j + b)
+                prefetch(b_aa, s, j + b)
+
+
+@wp.func
+def prefetch_terms(
+    j_d: wp.array2d(dtype=wp.spatial_matrix),
+    j_b: wp.array2d(dtype=wp.spatial_matrix),
+    j_c: wp.array2d(dtype=wp.spatial_vector),
+    j_mask: wp.array2d(dtype=wp.spatial_vector),
+    j_fix: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    j: int,
+    n_joints: int,
+    first: bool,
+):
+    """``prefetch`` what the terms of joint j read: D_j, C_j, its mask, B_{j+1} and the fixed
+    impulses of j + 1 (B_j and j's own with ``first``)."""
+    nxt = wp.min(j + 1, n_joints - 1)
+    prefetch(j_d, s, j)
+    prefetch(j_c, s, j)
+    prefetch(j_mask, s, j)
+    prefetch(j_b, s, nxt)
+    prefetch(j_fix, s, nxt)
+    if first:
+        prefetch(j_b, s, j)
+        prefetch(j_fix, s, j)
+
+
+@wp.func
+def prefetch_step(
+    j_d: wp.array2d(dtype=wp.spatial_matrix),
+    j_b: wp.array2d(dtype=wp.spatial_matrix),
+    j_dm: wp.array2d(dtype=wp.spatial_matrix),
+    j_bm: wp.array2d(dtype=wp.spatial_matrix),
+    j_mask: wp.array2d(dtype=wp.spatial_vector),
+    j_rhs: wp.array2d(dtype=wp.spatial_vector),
+    s: int,
+    step: wp.vec3i,
+    n_joints: int,
+    stored: bool,
+):
+    """``prefetch`` what the recursion's step (``recursion_joint``) reads: the joint's
+    right-hand side and its masked blocks (stored, or D_j, B_edge and the mask)."""
+    j = step[0]
+    edge = wp.min(step[2], n_joints - 1)
+    prefetch(j_rhs, s, j)
+    if stored:
+        prefetch(j_dm, s, j)
+        prefetch(j_bm, s, edge)
+    else:
+        prefetch(j_d, s, j)
+        prefetch(j_b, s, edge)
+        prefetch(j_mask, s, j)
+
+
+@wp.func
+def prefetch_back(
+    j_l: wp.array2d(dtype=wp.spatial_matrix),
+    j_x: wp.array2d(dtype=wp.spatial_matrix),
+    j_y: wp.array2d(dtype=wp.spatial_vector),
+    j_kind: wp.array2d(dtype=wp.vec2),
+    s: int,
+    step: wp.vec3i,
+):
+    """``prefetch`` what the back substitution's step (``back_joint``) reads."""
+    prefetch(j_l, s, step[0])
+    prefetch(j_x, s, step[2])
+    prefetch(j_y, s, step[0])
+    prefetch(j_kind, s, step[0])
+
+
+@wp.func
+def prefetch_push(
+    j_ra: wp.array2d(dtype=wp.vec3),
+    j_rb: wp.array2d(dtype=wp.vec3),
+    j_g: wp.array2d(dtype=Any),
+    j_lam: wp.array2d(dtype=wp.spatial_vector),
+    b_f: wp.array2d(dtype=float),
+    b_n: wp.array2d(dtype=wp.vec3),
+    s: int,
+    i: int,
+    n_joints: int,
+    first: bool,
+):
+    """``prefetch`` what the release check of body i reads: its contact flags and normal,
+    ``body_push``'s rows (joint i - 1's gradient and multipliers only with ``first``)."""
+    prefetch(b_f, s, 2 * i)
+    prefetch(b_n, s, 2 * i)
+    if i > 0:
+        prefetch(j_rb, s, i - 1)
+        if first:
+            prefetch(j_g, s, i - 1)
+            prefetch(j_lam, s, i - 1)
+    if i < n_joints:
+        prefetch(j_ra, s, i)
+        prefetch(j_g, s, i)
+        prefetch(j_lam, s, i)
+
+
+@wp.func
+def prefetch_rows(
+    j_d: wp.array2d(dtype=wp.spatial_matrix),
+    j_b: wp.array2d(dtype=wp.spatial_matrix),
+    j_lam: wp.array2d(dtype=wp.spatial_vector),
+    j_kind: wp.array2d(dtype=wp.vec2),
+    j_mask: wp.array2d(dtype=wp.spatial_vector),
+    j_fix: wp.array2d(dtype=wp.spatial_vector),
+    j_c: wp.array2d(dtype=wp.spatial_vector),
+    j_ang: wp.array2d(dtype=wp.vec2),
+    s: int,
+    j: int,
+    n_joints: int,
+    first: bool,
+):
+    """``prefetch`` what the active-set check of joint j reads: its rows, D_j, B_{j+1} and the
+    multipliers of j + 1 (B_j and those of j - 1 and j with ``first``)."""
+    nxt = wp.min(j + 1, n_joints - 1)
+    prefetch(j_d, s, j)
+    prefetch(j_kind, s, j)
+    prefetch(j_mask, s, j)
+    prefetch(j_fix, s, j)
+    prefetch(j_c, s, j)
+    prefetch(j_ang, s, j)
+    prefetch(j_b, s, nxt)
+    prefetch(j_lam, s, nxt)
+    if first:
+        prefetch(j_b, s, j)
+        prefetch(j_lam, s, j)
+        prefetch(j_lam, s, wp.max(j - 1, 0))
 
 
 @wp.func
@@ -1324,7 +1531,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     shared_spills: int = 0, store_masked: bool = False,
                     padded: bool = False, carry_gram: bool = True,
                     keep_push: bool = True, skip_unread: bool = True,
-                    skip_ones: bool = True, lean_index: bool = True) -> wp.Kernel:
+                    skip_ones: bool = True, lean_index: bool = True,
+                    prefetch: int = 0) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -1397,6 +1605,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     on an H200 1.45x at 2,000 snakes (8 lanes) and 1.32x at 20,000 (one thread a snake)
     (physics README, "Leaner addresses", "32-bit offsets on GPUs"). (64-bit offsets on a GPU,
     tried first, made one thread a snake round differently from the lanes.)
+    ``prefetch`` (CUDA builds; 0: none): the solve's loops over joints and spheres ask the L1
+    cache for what their iteration that many iterations ahead will read (``prefetch``), so
+    that its loads do not wait for the GPU's memory one after another; hints only, the same
+    values and bits.
     """
     coop = lanes > 1
     m33 = MAT34 if padded else wp.mat33
@@ -1408,7 +1620,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         "_stored" if store_masked else "") + ("_padded" if padded else "") + (
         "" if carry_gram else "_nocarry") + ("" if keep_push else "_nokeep") + (
         "" if skip_unread else "_whole") + ("" if skip_ones else "_masks") + (
-        "" if lean_index else "_strided")
+        "" if lean_index else "_strided") + (f"_prefetch{prefetch}" if prefetch else "")
     build = {}
     if max_registers:
         build["cuda_max_registers"] = max_registers
@@ -1714,6 +1926,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         done = int(-2)  # noqa: UP018 (a typed, mutable Warp local)
                         j = lane
                         while j < n_joints:
+                            if wp.static(prefetch > 0):
+                                prefetch_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, b_rel, s,
+                                              wp.min(j + wp.static(prefetch * lanes),
+                                                     n_joints - 1), wp.static(coop))
                             if b_rel[s, j] + b_rel[s, j + 1] > 0:
                                 whole = True  # with ``skip_unread``, for the chain's ends only
                                 if wp.static(skip_unread):
@@ -1742,6 +1958,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         # each changed joint's own terms ...
                         j = t_lo + lane
                         while j < t_hi + 1:
+                            if wp.static(prefetch > 0):
+                                prefetch_terms(j_d, j_b, j_c, j_mask, j_fix, s,
+                                               wp.min(j + wp.static(prefetch * lanes), t_hi),
+                                               n_joints, wp.static(coop))
                             m = j_mask[s, j]
                             f = j_fix[s, j]
                             af = mul_servo(load66(j_d, s, j), f, 0)
@@ -1769,13 +1989,19 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         steps_t = end_steps(lane, wp.static(lanes), n_top, n_top + bot - mid)
                         t = steps_t[0]
                         while t < steps_t[1]:
-                            j = top + t
+                            j = top + t  # as recursion_joint, inline (see there)
                             nb = j - 1  # the neighbour already factored
                             edge = j
                             if t >= n_top:
                                 j = bot - (t - n_top)
                                 nb = j + 1
                                 edge = j + 1
+                            if wp.static(prefetch > 0):
+                                prefetch_step(j_d, j_b, j_dm, j_bm, j_mask, j_rhs, s,
+                                              recursion_joint(
+                                                  wp.min(t + wp.static(prefetch),
+                                                         steps_t[1] - 1), top, bot, n_top),
+                                              n_joints, wp.static(store_masked))
                             if wp.static(store_masked):
                                 dm = j_dm[s, j]
                             else:
@@ -1829,13 +2055,16 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             peak = 0.0
                         steps_u = end_steps(lane, wp.static(lanes), mid, n_joints - 1)
                         for u in range(steps_u[0], steps_u[1]):
-                            j = mid - 1 - u
+                            j = mid - 1 - u  # as back_joint, inline (see there)
                             nb = j + 1  # the neighbour already solved, towards the middle
                             edge = j + 1
                             if u >= mid:
                                 j = u + 1
                                 nb = j - 1
                                 edge = j
+                            if wp.static(prefetch > 0):
+                                prefetch_back(j_l, j_x, j_y, j_kind, s, back_joint(
+                                    wp.min(u + wp.static(prefetch), steps_u[1] - 1), mid))
                             peak = servo_peak(peak,
                                               back_solve(j_l, j_x, j_y, j_lam, s, j, edge,
                                                          j_lam[s, nb]),
@@ -1854,6 +2083,10 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         # velocity pass)
                         i = lane
                         while i < n_seg:
+                            if wp.static(prefetch > 0):
+                                prefetch_push(j_ra, j_rb, j_g, j_lam, b_f, b_n, s,
+                                              wp.min(i + wp.static(prefetch * lanes), n_seg - 1),
+                                              n_joints, wp.static(coop))
                             released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                             if b_f[s, 2 * i] > 0.0:
                                 pi = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
@@ -1911,6 +2144,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         while j < n_joints:
                             changed = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                             if check_rows != 0:
+                                if wp.static(prefetch > 0):
+                                    prefetch_rows(j_d, j_b, j_lam, j_kind, j_mask, j_fix, j_c,
+                                                  j_ang, s, wp.min(j + wp.static(prefetch * lanes),
+                                                                   n_joints - 1),
+                                                  n_joints, wp.static(coop))
                                 lam = j_lam[s, j]
                                 kind = j_kind[s, j]
                                 mask = j_mask[s, j]
@@ -2219,7 +2457,8 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     kernel = wp.kernel(simulate_snakes, name=f"simulate_snakes_{lanes}{suffix}",
                        module="unique" if coop or profile or fast_math or audit or build
                        or store_masked or padded or not carry_gram or not keep_push
-                       or not skip_unread or not skip_ones or not lean_index else None,
+                       or not skip_unread or not skip_ones or not lean_index or prefetch
+                       else None,
                        enable_backward=False, **build)
     options = {"extra_build_options": INDEXING if lean_index else wp.ModuleBuildOptions()}
     wp.set_module_options(options | ({"fast_math": True} if fast_math else {}),

@@ -111,3 +111,49 @@ def test_wide_loads_read_whole_words_on_the_gpu_and_the_element_on_the_cpu(tmp_p
         off = wp.array(ptr=a.ptr + 4, dtype=dtype, shape=(1, 3), device="cpu")
         with pytest.raises(RuntimeError, match="16-byte words"):
             check_wide_aligned([off])
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
+def test_prefetch_asks_for_every_sector_on_the_gpu_and_checks_the_index_on_the_cpu(tmp_path):
+    """``prefetch`` of an element on 16-byte words asks the L1 for every 32-byte sector it may
+    span (a 144-byte 6x6 block five, a 12-byte vec3 two, a float one), and the CPU build, which
+    fetches nothing, stops the process on an index outside the array instead of letting the
+    GPU builds' CPU tests pass over it."""
+    import subprocess
+    import textwrap
+
+    from snakewarp.physics._kernels import prefetch
+
+    def kernel(dtype):
+        def pf(a: wp.array2d(dtype=dtype), s: int, j: int):
+            prefetch(a, s, j)
+        return wp.kernel(pf, name=f"pf_{dtype.__name__}", module="unique",
+                         enable_backward=False)
+
+    for dtype, sectors in ((wp.spatial_matrix, 5), (wp.vec3, 2), (float, 1)):
+        out = tmp_path / dtype.__name__
+        wp.compile_aot_module(kernel(dtype).module, arch=90, module_dir=out, use_ptx=True)
+        ptx = "".join(p.read_text() for p in out.rglob("*.ptx"))
+        assert ptx.count("prefetch.global.L1") == sectors, dtype
+    script = tmp_path / "out_of_range.py"  # Warp reads a kernel's source from its file
+    script.write_text(textwrap.dedent("""
+        import sys, warp as wp
+        from snakewarp.physics._kernels import prefetch
+        wp.config.quiet = True
+
+        @wp.kernel(module="unique", enable_backward=False)
+        def pf(a: wp.array2d(dtype=wp.vec3), s: int, j: int):
+            prefetch(a, s, j)
+
+        a = wp.zeros((2, 3), dtype=wp.vec3, device="cpu")
+        wp.launch(pf, 1, [a, 1, 2], device="cpu")
+        print("in range", flush=True)
+        wp.launch(pf, 1, [a, int(sys.argv[1]), int(sys.argv[2])], device="cpu")
+        print("past the check", flush=True)
+    """))
+    for s, j in ((1, 3), (2, 0), (0, -1)):
+        run = subprocess.run([sys.executable, str(script), str(s), str(j)], capture_output=True,
+                             text=True, timeout=300)
+        assert run.returncode != 0 and "in range" in run.stdout, run
+        assert "past the check" not in run.stdout
+        assert f"index ({s}, {j}) outside an array of shape (2, 3)" in run.stdout, run
