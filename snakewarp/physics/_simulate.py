@@ -409,18 +409,22 @@ def stores_masked_blocks(cpu: bool, lanes: int) -> bool:
     return _MASKED == "stored"
 
 
-def kernel_options(cpu: bool, lanes: int) -> dict[str, bool]:
+def kernel_options(cpu: bool, lanes: int) -> dict[str, bool | int]:
     """``simulate_kernel``'s ``store_masked``, ``padded``, ``carry_gram``, ``keep_push``,
-    ``skip_unread`` and ``skip_ones`` for a launch on the CPU (``cpu``) or a GPU with
-    ``lanes`` threads a snake (each choice the same bits): the masked blocks as
+    ``skip_unread``, ``skip_ones`` and ``prefetch`` for a launch on the CPU (``cpu``) or a GPU
+    with ``lanes`` threads a snake (each choice the same bits): the masked blocks as
     ``stores_masked_blocks`` says, the 3x3 blocks padded and the Gram products not carried on
     GPUs (1.05x at 200 snakes on an H100, and fewer spills), the other way round on the CPU
     (1.4 % and 2.0 % fewer instructions); the spheres' impulses kept (1.4 % fewer
     instructions; 3-5 % more spills on a GPU), the unread Gram entries left out (3.7 %) and
-    the masks' products by 1 (3.7 %) on the CPU only. (The lean addresses are every launch's
-    where its arrays allow them: ``lean_index``.)"""
+    the masks' products by 1 (3.7 %) on the CPU only; the solve's loads prefetched one
+    iteration ahead on GPUs at one thread a snake only (1.04x at 20,000 snakes on an H100;
+    0.92x and 0.87x at 200 and 2,000, where the lanes run them: physics README,
+    "Prefetching"). (The lean addresses are every launch's where its arrays allow them:
+    ``lean_index``.)"""
     return {"store_masked": stores_masked_blocks(cpu, lanes), "padded": not cpu,
-            "carry_gram": cpu, "keep_push": cpu, "skip_unread": cpu, "skip_ones": cpu}
+            "carry_gram": cpu, "keep_push": cpu, "skip_unread": cpu, "skip_ones": cpu,
+            "prefetch": 1 if not cpu and lanes == 1 else 0}
 
 
 def lean_index(cpu: bool, arrays: list) -> bool:

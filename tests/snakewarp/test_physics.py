@@ -382,8 +382,9 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     (``kernel_options``: the 3x3 blocks padded to 3x4, which GPUs read as three 16-byte words;
     the Gram products not carried from joint to joint; the spheres' impulses in the step not
     kept from its check for the update; every entry of the Gram blocks made, read or not; the
-    masks' products made where they are 1; with several threads a snake the masked blocks
-    stored), with the lean addresses (``INDEXING``) and with Warp's own indexing, which a GPU
+    masks' products made where they are 1; with one thread a snake the loads prefetched, whose
+    indices the CPU build checks; with several the masked blocks stored), with the lean
+    addresses (``INDEXING``) and with Warp's own indexing, which a GPU
     launch takes past 4 GiB an array (``lean_index``). Tables that make the held contacts and the active set change in every sweep (bang-bang, random,
     non-finite; boxes; a dead joint)."""
     import snakewarp.physics._simulate as sim
@@ -410,10 +411,12 @@ def test_the_gpu_builds_give_the_cpu_result(monkeypatch):
     assert [sim.stores_masked_blocks(on_cpu, lanes) for on_cpu, lanes in
             [(True, 1), (True, 16), (False, 1), (False, 8)]] == [False, False, False, True]
     assert options(True, 1) == {"store_masked": False, "padded": False, "carry_gram": True,
-                                "keep_push": True, "skip_unread": True, "skip_ones": True}
+                                "keep_push": True, "skip_unread": True, "skip_ones": True,
+                                "prefetch": 0}
     assert options(False, 1) == {"store_masked": False, "padded": True, "carry_gram": False,
-                                 "keep_push": False, "skip_unread": False, "skip_ones": False}
-    assert options(False, 8)["store_masked"]
+                                 "keep_push": False, "skip_unread": False, "skip_ones": False,
+                                 "prefetch": 1}
+    assert options(False, 8)["store_masked"] and not options(False, 8)["prefetch"]
     assert sim.scratch_bytes(snake, 1, True) == sim.scratch_bytes(snake, 1) + 2 * 14 * 144
     extra = (3 * snake.n_segments + snake.n_joints) * 12  # a fourth float a row
     assert sim.scratch_bytes(snake, 1, padded=True) == sim.scratch_bytes(snake, 1) + extra
