@@ -709,26 +709,26 @@ def back_solve(
 
 
 @wp.func
-def recursion_joint(t: int, top: int, bot: int, n_top: int) -> wp.vec3i:
-    """(joint, neighbour already factored, edge between them) of the recursion's step ``t``:
-    head-side joint ``top + t`` while ``t < n_top``, then tail-side joints from ``bot`` down.
-    For ``prefetch_step``; the recursion writes the same inline, where this call made the
-    16-lane build 1.8 % slower on an H100 (200 snakes; the same instruction count)."""
+def recursion_joint(t: int, top: int, bot: int, n_top: int) -> wp.vec2i:
+    """(joint, edge to the neighbour already factored) of the recursion's step ``t``: head-side
+    joint ``top + t`` while ``t < n_top``, then tail-side joints from ``bot`` down. For
+    ``prefetch_step``; the recursion writes the same inline, where this call made the 16-lane
+    build 1.8 % slower on an H100 (200 snakes; the same instruction count)."""
     if t >= n_top:
         j = bot - (t - n_top)
-        return wp.vec3i(j, j + 1, j + 1)
-    return wp.vec3i(top + t, top + t - 1, top + t)
+        return wp.vec2i(j, j + 1)
+    return wp.vec2i(top + t, top + t)
 
 
 @wp.func
-def back_joint(u: int, mid: int) -> wp.vec3i:
-    """(joint, neighbour already solved towards the middle, edge between them) of the back
+def back_joint(u: int, mid: int) -> wp.vec2i:
+    """(joint, edge to the neighbour already solved, towards the middle) of the back
     substitution's step ``u``: head-side joint ``mid - 1 - u`` while ``u < mid``, then
     tail-side joints from ``mid + 1`` on. For ``prefetch_back``; the back substitution writes
     the same inline (``recursion_joint``)."""
     if u >= mid:
-        return wp.vec3i(u + 1, u, u + 1)
-    return wp.vec3i(mid - 1 - u, mid - u, mid - u)
+        return wp.vec2i(u + 1, u + 1)
+    return wp.vec2i(mid - 1 - u, mid - u)
 
 
 @wp.func
@@ -792,14 +792,14 @@ def prefetch_step(
     j_mask: wp.array2d(dtype=wp.spatial_vector),
     j_rhs: wp.array2d(dtype=wp.spatial_vector),
     s: int,
-    step: wp.vec3i,
+    step: wp.vec2i,
     n_joints: int,
     stored: bool,
 ):
     """``prefetch`` what the recursion's step (``recursion_joint``) reads: the joint's
     right-hand side and its masked blocks (stored, or D_j, B_edge and the mask)."""
     j = step[0]
-    edge = wp.min(step[2], n_joints - 1)
+    edge = wp.min(step[1], n_joints - 1)
     prefetch(j_rhs, s, j)
     if stored:
         prefetch(j_dm, s, j)
@@ -817,11 +817,11 @@ def prefetch_back(
     j_y: wp.array2d(dtype=wp.spatial_vector),
     j_kind: wp.array2d(dtype=wp.vec2),
     s: int,
-    step: wp.vec3i,
+    step: wp.vec2i,
 ):
     """``prefetch`` what the back substitution's step (``back_joint``) reads."""
     prefetch(j_l, s, step[0])
-    prefetch(j_x, s, step[2])
+    prefetch(j_x, s, step[1])
     prefetch(j_y, s, step[0])
     prefetch(j_kind, s, step[0])
 
