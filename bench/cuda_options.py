@@ -12,8 +12,7 @@ and change only how ptxas places it (``simulate_kernel``'s ``max_registers`` and
 the masked blocks where they are used at one thread a snake and stores them at more lanes;
 ``stored`` and ``computed`` do one or the other in every shape; ``prefetch``: the default
 build prefetches the solve's loads one iteration ahead at one thread a snake only, the
-``prefetchN`` variants N ahead in every shape, ``prefetch1u`` the update's loads too), so
-they must end
+``prefetchN`` variants N ahead in every shape), so they must end
 bit-identical to it; some also force the threads per snake
 (``lanes``), to use the warps that fewer registers let an SM hold. For each variant and
 population the table times one trial at the launch shape ``simulate`` picks (or the variant's
@@ -56,7 +55,6 @@ class Variant(NamedTuple):
     lanes: int | None = None
     store_masked: bool | None = None  # None: ``simulate``'s choice (``stores_masked_blocks``)
     prefetch: int | None = None  # iterations ahead (0: none); None: ``kernel_options``'s
-    prefetch_update: bool | None = None  # the update's loops too; None: ``kernel_options``'s
 
     def build(self, lanes: int, block: int) -> dict:
         """``simulate_kernel``'s build options for ``lanes`` a snake in blocks of ``block``."""
@@ -65,9 +63,7 @@ class Variant(NamedTuple):
         return {"max_registers": self.max_registers,
                 "shared_spills": block if self.shared_spills else 0,
                 "store_masked": stored} | (
-                    {} if self.prefetch is None else {"prefetch": self.prefetch}) | (
-                    {} if self.prefetch_update is None
-                    else {"prefetch_update": self.prefetch_update})
+                    {} if self.prefetch is None else {"prefetch": self.prefetch})
 
 
 VARIANTS = {
@@ -87,8 +83,6 @@ VARIANTS = {
                          prefetch=1),
     "prefetch2": Variant("the solve's loops prefetch two iterations ahead, every shape",
                          prefetch=2),
-    "prefetch1u": Variant("the solve's and the update's loops prefetch one iteration ahead, "
-                          "every shape", prefetch=1, prefetch_update=True),
     "computed": Variant("masked blocks computed where used, every shape", store_masked=False),
     "stored": Variant("masked blocks stored, every shape", store_masked=True),
 }

@@ -235,6 +235,6 @@ case "${1:-all}" in
     check ;;
   options) step cuda_options python3 bench/cuda_options.py --pops 200 2000 20000 --steps 30 \
     --variants stored computed precise shared reg168 lanes2 lanes2_reg200 lanes2_reg168 \
-    prefetch0 prefetch1 prefetch2 prefetch1u ;;
+    prefetch0 prefetch1 prefetch2 ;;
 esac
 cat "$OUT/log.txt"

@@ -40,11 +40,10 @@ from bench.trees import tree_env  # noqa: E402
 #: shapes the GPU uses (``cuda_launch``: 1 lane per snake for large populations, 4-16 for
 #: small), and precise;
 #: a suffix "/regN" caps the registers at N, "/smemN" spills to shared memory for blocks of N,
-#: "/pfN" prefetches N iterations ahead, "/pu1" the update's loops too (``simulate_kernel``'s
-#: build options, bench/cuda_options.py), e.g. "1f/reg168"
+#: "/pfN" prefetches N iterations ahead (``simulate_kernel``'s build options,
+#: bench/cuda_options.py), e.g. "1f/reg168"
 VARIANTS = "1f,4f,8f,16f,1p"
-BUILDS = {"reg": "max_registers", "smem": "shared_spills", "pf": "prefetch",
-          "pu": "prefetch_update"}
+BUILDS = {"reg": "max_registers", "smem": "shared_spills", "pf": "prefetch"}
 
 #: run in the tree under test (its ``snakewarp`` first on sys.path): each variant's PTX path
 _COMPILE = """

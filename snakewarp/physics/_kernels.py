@@ -321,7 +321,7 @@ if (s < 0 || s >= a.shape[0] || j < 0 || j >= a.shape[1]) {
 }
 #endif
 """)
-def prefetch_l1(a: wp.array2d(dtype=Any), s: int, j: int):
+def prefetch(a: wp.array2d(dtype=Any), s: int, j: int):
     """On a GPU, start fetching ``a[s, j]`` into the L1 cache (every 32-byte sector it may
     span, its array's data on 16-byte words), so that the load that reads it later finds it
     there. A hint: no value changes (``simulate_kernel``'s ``prefetch``). A wrong index would
@@ -744,18 +744,18 @@ def prefetch_gram(
     j: int,
     first_body: bool,
 ):
-    """``prefetch_l1`` what ``chain_gram`` reads for joint j, if its blocks change: its rows and
+    """``prefetch`` what ``chain_gram`` reads for joint j, if its blocks change: its rows and
     the inverse masses of body j + 1 (of body j too with ``first_body``, where no earlier
     iteration of the thread asked for them)."""
     if b_rel[s, j] + b_rel[s, j + 1] > 0:
-        prefetch_l1(j_ra, s, j)
-        prefetch_l1(j_rb, s, j)
-        prefetch_l1(j_g, s, j)
+        prefetch(j_ra, s, j)
+        prefetch(j_rb, s, j)
+        prefetch(j_g, s, j)
         for b in range(2):
             if b == 1 or first_body:
-                prefetch_l1(b_ll, s, j + b)
-                prefetch_l1(b_la, s, j + b)
-                prefetch_l1(b_aa, s, j + b)
+                prefetch(b_ll, s, j + b)
+                prefetch(b_la, s, j + b)
+                prefetch(b_aa, s, j + b)
 
 
 @wp.func
@@ -770,17 +770,17 @@ def prefetch_terms(
     n_joints: int,
     first: bool,
 ):
-    """``prefetch_l1`` what the terms of joint j read: D_j, C_j, its mask, B_{j+1} and the fixed
+    """``prefetch`` what the terms of joint j read: D_j, C_j, its mask, B_{j+1} and the fixed
     impulses of j + 1 (B_j and j's own with ``first``)."""
     nxt = wp.min(j + 1, n_joints - 1)
-    prefetch_l1(j_d, s, j)
-    prefetch_l1(j_c, s, j)
-    prefetch_l1(j_mask, s, j)
-    prefetch_l1(j_b, s, nxt)
-    prefetch_l1(j_fix, s, nxt)
+    prefetch(j_d, s, j)
+    prefetch(j_c, s, j)
+    prefetch(j_mask, s, j)
+    prefetch(j_b, s, nxt)
+    prefetch(j_fix, s, nxt)
     if first:
-        prefetch_l1(j_b, s, j)
-        prefetch_l1(j_fix, s, j)
+        prefetch(j_b, s, j)
+        prefetch(j_fix, s, j)
 
 
 @wp.func
@@ -796,18 +796,18 @@ def prefetch_step(
     n_joints: int,
     stored: bool,
 ):
-    """``prefetch_l1`` what the recursion's step (``recursion_joint``) reads: the joint's
+    """``prefetch`` what the recursion's step (``recursion_joint``) reads: the joint's
     right-hand side and its masked blocks (stored, or D_j, B_edge and the mask)."""
     j = step[0]
     edge = wp.min(step[1], n_joints - 1)
-    prefetch_l1(j_rhs, s, j)
+    prefetch(j_rhs, s, j)
     if stored:
-        prefetch_l1(j_dm, s, j)
-        prefetch_l1(j_bm, s, edge)
+        prefetch(j_dm, s, j)
+        prefetch(j_bm, s, edge)
     else:
-        prefetch_l1(j_d, s, j)
-        prefetch_l1(j_b, s, edge)
-        prefetch_l1(j_mask, s, j)
+        prefetch(j_d, s, j)
+        prefetch(j_b, s, edge)
+        prefetch(j_mask, s, j)
 
 
 @wp.func
@@ -819,11 +819,11 @@ def prefetch_back(
     s: int,
     step: wp.vec2i,
 ):
-    """``prefetch_l1`` what the back substitution's step (``back_joint``) reads."""
-    prefetch_l1(j_l, s, step[0])
-    prefetch_l1(j_x, s, step[1])
-    prefetch_l1(j_y, s, step[0])
-    prefetch_l1(j_kind, s, step[0])
+    """``prefetch`` what the back substitution's step (``back_joint``) reads."""
+    prefetch(j_l, s, step[0])
+    prefetch(j_x, s, step[1])
+    prefetch(j_y, s, step[0])
+    prefetch(j_kind, s, step[0])
 
 
 @wp.func
@@ -839,19 +839,19 @@ def prefetch_push(
     n_joints: int,
     first: bool,
 ):
-    """``prefetch_l1`` what the release check of body i reads: its contact flags and normal,
+    """``prefetch`` what the release check of body i reads: its contact flags and normal,
     ``body_push``'s rows (joint i - 1's gradient and multipliers only with ``first``)."""
-    prefetch_l1(b_f, s, 2 * i)
-    prefetch_l1(b_n, s, 2 * i)
+    prefetch(b_f, s, 2 * i)
+    prefetch(b_n, s, 2 * i)
     if i > 0:
-        prefetch_l1(j_rb, s, i - 1)
+        prefetch(j_rb, s, i - 1)
         if first:
-            prefetch_l1(j_g, s, i - 1)
-            prefetch_l1(j_lam, s, i - 1)
+            prefetch(j_g, s, i - 1)
+            prefetch(j_lam, s, i - 1)
     if i < n_joints:
-        prefetch_l1(j_ra, s, i)
-        prefetch_l1(j_g, s, i)
-        prefetch_l1(j_lam, s, i)
+        prefetch(j_ra, s, i)
+        prefetch(j_g, s, i)
+        prefetch(j_lam, s, i)
 
 
 @wp.func
@@ -869,63 +869,21 @@ def prefetch_rows(
     n_joints: int,
     first: bool,
 ):
-    """``prefetch_l1`` what the active-set check of joint j reads: its rows, D_j, B_{j+1} and the
+    """``prefetch`` what the active-set check of joint j reads: its rows, D_j, B_{j+1} and the
     multipliers of j + 1 (B_j and those of j - 1 and j with ``first``)."""
     nxt = wp.min(j + 1, n_joints - 1)
-    prefetch_l1(j_d, s, j)
-    prefetch_l1(j_kind, s, j)
-    prefetch_l1(j_mask, s, j)
-    prefetch_l1(j_fix, s, j)
-    prefetch_l1(j_c, s, j)
-    prefetch_l1(j_ang, s, j)
-    prefetch_l1(j_b, s, nxt)
-    prefetch_l1(j_lam, s, nxt)
+    prefetch(j_d, s, j)
+    prefetch(j_kind, s, j)
+    prefetch(j_mask, s, j)
+    prefetch(j_fix, s, j)
+    prefetch(j_c, s, j)
+    prefetch(j_ang, s, j)
+    prefetch(j_b, s, nxt)
+    prefetch(j_lam, s, nxt)
     if first:
-        prefetch_l1(j_b, s, j)
-        prefetch_l1(j_lam, s, j)
-        prefetch_l1(j_lam, s, wp.max(j - 1, 0))
-
-
-@wp.func
-def prefetch_pose(
-    xs: wp.array2d(dtype=wp.vec3),
-    qs: wp.array2d(dtype=wp.quat),
-    s: int,
-    i: int,
-):
-    """``prefetch_l1`` body i's position and orientation (of the current or the previous pose)."""
-    prefetch_l1(xs, s, i)
-    prefetch_l1(qs, s, i)
-
-
-@wp.func
-def prefetch_apply(
-    j_ra: wp.array2d(dtype=wp.vec3),
-    j_rb: wp.array2d(dtype=wp.vec3),
-    j_g: wp.array2d(dtype=Any),
-    j_lam: wp.array2d(dtype=wp.spatial_vector),
-    b_f: wp.array2d(dtype=float),
-    b_n: wp.array2d(dtype=wp.vec3),
-    b_ci: wp.array2d(dtype=int),
-    b_ll: wp.array2d(dtype=Any),
-    b_la: wp.array2d(dtype=Any),
-    b_aa: wp.array2d(dtype=Any),
-    xs: wp.array2d(dtype=wp.vec3),
-    qs: wp.array2d(dtype=wp.quat),
-    s: int,
-    i: int,
-    n_joints: int,
-    first: bool,
-):
-    """``prefetch_l1`` what the step's update of body i reads beside ``body_push``'s rows
-    (``prefetch_push``, with its contact slot): its contact's index, its inverse mass and its
-    pose."""
-    prefetch_push(j_ra, j_rb, j_g, j_lam, b_f, b_n, s, i, n_joints, first)
-    prefetch_l1(b_ci, s, 2 * i)
-    prefetch_l1(b_ll, s, i)
-    prefetch_l1(b_la, s, i)
-    prefetch_l1(b_aa, s, i)
-    prefetch_pose(xs, qs, s, i)
+        prefetch(j_b, s, j)
+        prefetch(j_lam, s, j)
+        prefetch(j_lam, s, wp.max(j - 1, 0))
 
 
 @wp.func
@@ -1574,7 +1532,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     padded: bool = False, carry_gram: bool = True,
                     keep_push: bool = True, skip_unread: bool = True,
                     skip_ones: bool = True, lean_index: bool = True,
-                    prefetch: int = 0, prefetch_update: bool = False) -> wp.Kernel:
+                    prefetch: int = 0) -> wp.Kernel:
     """The physics kernel with ``lanes`` threads per snake (cached: one compile each).
 
     ``lanes == 1`` (the CPU, and GPU launches of many snakes): a thread simulates a snake from
@@ -1648,16 +1606,11 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
     (physics README, "Leaner addresses", "32-bit offsets on GPUs"). (64-bit offsets on a GPU,
     tried first, made one thread a snake round differently from the lanes.)
     ``prefetch`` (CUDA builds; 0: none): the solve's loops over joints and spheres ask the L1
-    cache for what their iteration that many iterations ahead will read (``prefetch_l1``), so
+    cache for what their iteration that many iterations ahead will read (``prefetch``), so
     that its loads do not wait for the GPU's memory one after another; hints only, the same
     values and bits.
-    ``prefetch_update`` (with ``prefetch``): the loops outside the solve prefetch as far ahead
-    too (the prediction, the joints' rows, the held inverse masses, the step's turn check and
-    update, the servo statistics, the limit check, the velocities).
     """
     coop = lanes > 1
-    ahead = prefetch * lanes  # the solve's and the update's loops over joints and spheres
-    upd = prefetch_update and prefetch > 0
     m33 = MAT34 if padded else wp.mat33
     masked_d = tracked_diagonal if skip_ones else masked_diagonal  # the recursion's, unstored
     masked_b = tracked_coupling if skip_ones else masked_coupling
@@ -1667,8 +1620,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
         "_stored" if store_masked else "") + ("_padded" if padded else "") + (
         "" if carry_gram else "_nocarry") + ("" if keep_push else "_nokeep") + (
         "" if skip_unread else "_whole") + ("" if skip_ones else "_masks") + (
-        "" if lean_index else "_strided") + (f"_prefetch{prefetch}" if prefetch else "") + (
-        "_update" if upd else "")
+        "" if lean_index else "_strided") + (f"_prefetch{prefetch}" if prefetch else "")
     build = {}
     if max_registers:
         build["cuda_max_registers"] = max_registers
@@ -1832,11 +1784,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 # ---- predict
                 i = lane
                 while i < n_seg:
-                    if wp.static(upd):
-                        k = wp.min(i + wp.static(ahead), n_seg - 1)
-                        prefetch_pose(xs, qs, s, k)
-                        prefetch_l1(vs, s, k)
-                        prefetch_l1(ws, s, k)
                     xps[s, i] = xs[s, i]
                     qps[s, i] = qs[s, i]
                     v = vs[s, i] - wp.vec3(0.0, 0.0, gravity * h)
@@ -1881,16 +1828,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     # directly
                     j = lane
                     while j < n_joints:
-                        if wp.static(upd):  # joint k's second body (its first too where no
-                            # earlier iteration of the thread asked for it)
-                            k = wp.min(j + wp.static(ahead), n_joints - 1)
-                            for b in range(2):
-                                if b == 1 or wp.static(coop) or j == lane:
-                                    prefetch_pose(xs, qs, s, k + b)
-                                    if newton == 0:
-                                        prefetch_pose(xps, qps, s, k + b)
-                            if newton == 0:
-                                prefetch_l1(j_sat, s, k)
                         a = j
                         b = j + 1
                         qa = qs[s, a]
@@ -1954,11 +1891,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     # tail at 13 m/s; Scene.clutter, physics README, "Evidence")
                     i = lane
                     while i < n_seg:
-                        if wp.static(upd):
-                            k = wp.min(i + wp.static(ahead), n_seg - 1)
-                            prefetch_l1(b_f, s, 2 * k)
-                            prefetch_l1(b_f, s, 2 * k + 1)
-                            prefetch_l1(b_n, s, 2 * k)
                         if mu_s > 0.0:
                             b_f[s, 2 * i + 1] = b_f[s, 2 * i] * float(1 - newton)
                         held_inverse_mass(b_n, b_f, b_ll, b_la, b_aa, s, i, radius, inv_m, inv_i,
@@ -1996,7 +1928,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         while j < n_joints:
                             if wp.static(prefetch > 0):
                                 prefetch_gram(j_ra, j_rb, j_g, b_ll, b_la, b_aa, b_rel, s,
-                                              wp.min(j + wp.static(ahead),
+                                              wp.min(j + wp.static(prefetch * lanes),
                                                      n_joints - 1), wp.static(coop))
                             if b_rel[s, j] + b_rel[s, j + 1] > 0:
                                 whole = True  # with ``skip_unread``, for the chain's ends only
@@ -2028,7 +1960,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         while j < t_hi + 1:
                             if wp.static(prefetch > 0):
                                 prefetch_terms(j_d, j_b, j_c, j_mask, j_fix, s,
-                                               wp.min(j + wp.static(ahead), t_hi),
+                                               wp.min(j + wp.static(prefetch * lanes), t_hi),
                                                n_joints, wp.static(coop))
                             m = j_mask[s, j]
                             f = j_fix[s, j]
@@ -2153,7 +2085,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         while i < n_seg:
                             if wp.static(prefetch > 0):
                                 prefetch_push(j_ra, j_rb, j_g, j_lam, b_f, b_n, s,
-                                              wp.min(i + wp.static(ahead), n_seg - 1),
+                                              wp.min(i + wp.static(prefetch * lanes), n_seg - 1),
                                               n_joints, wp.static(coop))
                             released = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                             if b_f[s, 2 * i] > 0.0:
@@ -2214,7 +2146,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                             if check_rows != 0:
                                 if wp.static(prefetch > 0):
                                     prefetch_rows(j_d, j_b, j_lam, j_kind, j_mask, j_fix, j_c,
-                                                  j_ang, s, wp.min(j + wp.static(ahead),
+                                                  j_ang, s, wp.min(j + wp.static(prefetch * lanes),
                                                                    n_joints - 1),
                                                   n_joints, wp.static(coop))
                                 lam = j_lam[s, j]
@@ -2300,12 +2232,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     turn = float(0.0)  # noqa: UP018 (a typed, mutable Warp local)
                     i = lane
                     while i < n_seg:
-                        if wp.static(upd):
-                            k = wp.min(i + wp.static(ahead), n_seg - 1)
-                            prefetch_push(j_ra, j_rb, j_g, j_lam, b_f, b_n, s, k, n_joints,
-                                          wp.static(coop) or i == lane)
-                            prefetch_l1(b_la, s, k)
-                            prefetch_l1(b_aa, s, k)
                         imp = body_push(j_ra, j_rb, j_g, j_lam, s, i, n_joints)
                         dtheta = held_turn(load33(b_la, s, i), load33(b_aa, s, i), imp)
                         turn = wp.max(turn, wp.length(dtheta))
@@ -2325,16 +2251,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         cut = 1
                     i = lane
                     while i < n_seg:
-                        if wp.static(upd):
-                            k = wp.min(i + wp.static(ahead), n_seg - 1)
-                            prefetch_apply(j_ra, j_rb, j_g, j_lam, b_f, b_n, b_ci, b_ll, b_la,
-                                           b_aa, xs, qs, s, k, n_joints,
-                                           wp.static(coop) or i == lane)
-                            if wp.static(keep_push):
-                                prefetch_l1(b_imp, s, k)
-                                prefetch_l1(b_turn, s, k)
-                            if newton == 1:
-                                prefetch_pose(xps, qps, s, k)
                         if wp.static(keep_push):
                             imp = b_imp[s, i]
                         else:
@@ -2367,10 +2283,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                     if newton == 0:  # the servos: the first step's impulses
                         j = lane
                         while j < n_joints:
-                            if wp.static(upd):
-                                k = wp.min(j + wp.static(ahead), n_joints - 1)
-                                prefetch_l1(j_lam, s, k)
-                                prefetch_l1(j_kind, s, k)
                             lam = j_lam[s, j]
                             kind = j_kind[s, j]
                             sat = wp.vec2(0.0, 0.0)
@@ -2395,8 +2307,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                         past = int(0)  # noqa: UP018, RUF046 (a typed, mutable Warp local)
                         j = int(0)  # noqa: UP018, RUF046
                         while j < n_joints:  # every lane, after the barrier: the same
-                            if wp.static(upd):
-                                prefetch_l1(qs, s, wp.min(j + 1 + wp.static(prefetch), n_seg - 1))
                             past = past + past_limit(qs[s, j], qs[s, j + 1], tan_resolve)
                             j += 1
                         if past == 0 and cut == 0:
@@ -2437,10 +2347,6 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                 # ---- velocities from positions
                 i = lane
                 while i < n_seg:
-                    if wp.static(upd):
-                        k = wp.min(i + wp.static(ahead), n_seg - 1)
-                        prefetch_pose(xs, qs, s, k)
-                        prefetch_pose(xps, qps, s, k)
                     vs[s, i] = (xs[s, i] - xps[s, i]) * inv_h
                     dq = qs[s, i] * wp.quat_inverse(qps[s, i])
                     w = wp.vec3(dq[0], dq[1], dq[2]) * (2.0 * inv_h)
@@ -2552,7 +2458,7 @@ def simulate_kernel(lanes: int, profile: bool = False, fast_math: bool = False,
                        module="unique" if coop or profile or fast_math or audit or build
                        or store_masked or padded or not carry_gram or not keep_push
                        or not skip_unread or not skip_ones or not lean_index or prefetch
-                       or upd else None,
+                       else None,
                        enable_backward=False, **build)
     options = {"extra_build_options": INDEXING if lean_index else wp.ModuleBuildOptions()}
     wp.set_module_options(options | ({"fast_math": True} if fast_math else {}),

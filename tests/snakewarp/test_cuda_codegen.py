@@ -115,18 +115,18 @@ def test_wide_loads_read_whole_words_on_the_gpu_and_the_element_on_the_cpu(tmp_p
 
 @pytest.mark.skipif(sys.platform != "linux", reason="Warp bundles NVRTC in its Linux wheels")
 def test_prefetch_asks_for_every_sector_on_the_gpu_and_checks_the_index_on_the_cpu(tmp_path):
-    """``prefetch_l1`` of an element on 16-byte words asks the L1 for every 32-byte sector it may
+    """``prefetch`` of an element on 16-byte words asks the L1 for every 32-byte sector it may
     span (a 144-byte 6x6 block five, a 12-byte vec3 two, a float one), and the CPU build, which
     fetches nothing, stops the process on an index outside the array instead of letting the
     GPU builds' CPU tests pass over it."""
     import subprocess
     import textwrap
 
-    from snakewarp.physics._kernels import prefetch_l1
+    from snakewarp.physics._kernels import prefetch
 
     def kernel(dtype):
         def pf(a: wp.array2d(dtype=dtype), s: int, j: int):
-            prefetch_l1(a, s, j)
+            prefetch(a, s, j)
         return wp.kernel(pf, name=f"pf_{dtype.__name__}", module="unique",
                          enable_backward=False)
 
@@ -138,12 +138,12 @@ def test_prefetch_asks_for_every_sector_on_the_gpu_and_checks_the_index_on_the_c
     script = tmp_path / "out_of_range.py"  # Warp reads a kernel's source from its file
     script.write_text(textwrap.dedent("""
         import sys, warp as wp
-        from snakewarp.physics._kernels import prefetch_l1
+        from snakewarp.physics._kernels import prefetch
         wp.config.quiet = True
 
         @wp.kernel(module="unique", enable_backward=False)
         def pf(a: wp.array2d(dtype=wp.vec3), s: int, j: int):
-            prefetch_l1(a, s, j)
+            prefetch(a, s, j)
 
         a = wp.zeros((2, 3), dtype=wp.vec3, device="cpu")
         wp.launch(pf, 1, [a, 1, 2], device="cpu")
