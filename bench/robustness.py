@@ -2,14 +2,16 @@
 
     python bench/robustness.py [--device cuda:0] [--fast-math | --precise] [--seeds 10 11 12 13 14 15 16 17]
                                [--tables 1024] [--steps 30] [--full 1024] [--scene clutter]
-                               [--damage 8]
+                               [--damage 8] [--set snake.FIELD=VALUE ...]
 
 The tests' extreme tables (``_extreme_tables`` of tests/snakewarp/test_physics.py: random,
 bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of ``--steps``
 control steps, ``--tables`` of them per seed, then ``--full`` of them as whole trials (seed 0), on
 the flat ground, in a scene of ``snakewarp.scene.SCENES`` (``--scene``), or in ``clutter``: 40
 random boxes right around the start, drawn from each set's seed (``Scene.clutter``), with
-``--damage`` joints dead (limp, only their limits act; evenly spread, the paper's choice).
+``--damage`` joints dead (limp, only their limits act; evenly spread, the paper's choice),
+and the robot's settings changed by ``--set`` (``snake.max_torque_nm=50``, as ``snakewarp
+evolve`` takes them).
 Prints per set whether every output is finite, the fastest sphere (m/s), the largest energy
 (J), the deepest overlap (mm), the largest joint excess (mrad) and the largest share of
 servo-substeps over their torque limit, beside the tests' bounds
@@ -32,6 +34,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "snakewarp")]
 
 from bench.adversary import BOUNDS, bounds_text, harms  # noqa: E402
 from bench.throughput import add_precise_option  # noqa: E402
+from snakewarp.config import ConfigError, EvolveConfig, merge, parse_sets  # noqa: E402
 from snakewarp.damage import evenly_spread  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
 from snakewarp.scene import SCENES, Scene  # noqa: E402
@@ -51,11 +54,16 @@ def main(argv=None) -> int:
     ap.add_argument("--scene", default="flat", choices=[*SCENES, "clutter"],
                     help="where (clutter: random boxes around the start, one scene per seed)")
     ap.add_argument("--damage", type=int, default=0, help="dead joints, evenly spread")
+    ap.add_argument("--set", action="append", default=None, metavar="snake.FIELD=VALUE",
+                    help="a SnakeConfig field, as snakewarp evolve takes it "
+                    "(snake.max_torque_nm=50)")
     args = ap.parse_args(argv)
-    short = SnakeConfig(n_steps=args.steps, fast_math=not args.precise)
     try:
-        dead = evenly_spread(args.damage, short.n_joints)
-    except ValueError as e:
+        overrides = {"snake.fast_math": not args.precise, **parse_sets(args.set)}
+        full = merge(EvolveConfig(), overrides).snake
+        short = merge(EvolveConfig(), overrides | {"snake.n_steps": args.steps}).snake
+        dead = evenly_spread(args.damage, full.n_joints)
+    except (ConfigError, ValueError) as e:
         ap.error(str(e))
 
     def scene(snake: SnakeConfig, seed: int) -> Scene:
@@ -64,10 +72,10 @@ def main(argv=None) -> int:
 
     sets = [(f"seed {seed}, {args.steps} steps", short, seed, args.tables) for seed in args.seeds]
     if args.full:
-        sets.append(("seed 0, full trials", SnakeConfig(fast_math=not args.precise), 0, args.full))
+        sets.append(("seed 0, full trials", full, 0, args.full))
     print(f"# {args.device}{', precise GPU build' if args.precise else ''}: extreme tables, "
-          f"scene {args.scene}{f', dead joints {list(dead)}' if dead else ''} "
-          f"(bounds {bounds_text()})")
+          f"scene {args.scene}{f', dead joints {list(dead)}' if dead else ''}"
+          f"{''.join(f', {s}' for s in args.set or [])} (bounds {bounds_text()})")
     print("| set | tables | finite | fastest m/s | most J | deepest overlap mm "
           "| joint excess mrad | servo-substeps over the limit, worst snake | beyond | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")

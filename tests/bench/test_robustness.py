@@ -58,3 +58,24 @@ def test_damaged_snakes_run_limp_and_a_bad_damage_count_is_refused(capsys):
     with pytest.raises(SystemExit) as e:
         rb.main(["--damage", "15", "--seeds", "10", "--tables", "8", "--full", "0"])
     assert e.value.code == 2 and "n_dead must be in 0..14, got 15" in capsys.readouterr().err
+
+
+def test_set_changes_the_robot_of_every_set_and_a_bad_field_is_named(capsys, monkeypatch):
+    """``--set snake.FIELD=VALUE`` (as ``snakewarp evolve`` takes it) changes the robot of the
+    short sets and the full trials alike, named in the header; a field SnakeConfig lacks or a
+    value it refuses exits with the error that names it."""
+    seen = []
+    plain = rb.simulate
+    monkeypatch.setattr(rb, "simulate", lambda tables, snake, **kw: seen.append(snake) or plain(
+        tables[:2], snake, **kw))
+    assert rb.main(["--set", "snake.max_torque_nm=0.5", "--set", "snake.substeps=10",
+                    "--seeds", "10", "--tables", "2", "--steps", "3", "--full", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "snake.max_torque_nm=0.5, snake.substeps=10" in out.splitlines()[0]
+    assert [(s.max_torque_nm, s.substeps, s.n_steps) for s in seen] == [(0.5, 10, 3),
+                                                                         (0.5, 10, 180)]
+    for bad, says in (("snake.nope=1", "snake.nope"), ("snake.max_torque_nm=-1",
+                                                        "greater than 0")):
+        with pytest.raises(SystemExit) as e:
+            rb.main(["--set", bad, "--full", "0"])
+        assert e.value.code == 2 and says in capsys.readouterr().err
