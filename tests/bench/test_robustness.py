@@ -66,8 +66,8 @@ def test_set_changes_the_robot_of_every_set_and_a_bad_field_is_named(capsys, mon
     value it refuses exits with the error that names it."""
     seen = []
     plain = rb.simulate
-    monkeypatch.setattr(rb, "simulate", lambda tables, snake, **kw: seen.append(snake) or plain(
-        tables[:2], snake, **kw))
+    monkeypatch.setattr(rb, "simulate",
+                        lambda tabs, snake, **kw: seen.append(snake) or plain(tabs, snake, **kw))
     assert rb.main(["--set", "snake.max_torque_nm=0.5", "--set", "snake.substeps=10",
                     "--seeds", "10", "--tables", "2", "--steps", "3", "--full", "2"]) == 0
     out = capsys.readouterr().out
