@@ -16,7 +16,10 @@ each engine's shape error against the exact kinematic pose: it checks joints, se
 and self-contact without the chaos of locomotion.
 
     python bench/vs_mujoco.py [--device cpu] [--timestep 0.0001] [--gaits a,b] [--json out.json]
-                              [--substeps N]
+                              [--substeps N] [--set snake.FIELD=VALUE ...]
+
+``--set`` changes the robot of both engines, as ``snakewarp evolve`` takes it
+(``--set snake.max_torque_nm=50``: servos of 25x the torque).
 
 ``--runs DIR`` compares evolved gaits instead: the best-of-run genotype of every run directory
 under DIR (a run or a whole experiment), driven by its own recorded settings. Evolution selects
@@ -44,6 +47,7 @@ if str(_ROOT) not in sys.path:  # run as a script from anywhere
 
 from snakewarp.mujoco_twin import MujocoSnakeOptions, simulate_mujoco
 from snakewarp.gaits import REFERENCE_GAITS, perturbed_copies
+from snakewarp.config import ConfigError, EvolveConfig, merge, parse_sets
 from snakewarp.snake import SnakeConfig
 
 SPEED_TOLERANCE = 0.5  # relative, +-50 %
@@ -403,15 +407,26 @@ def main(argv: list[str] | None = None) -> int:
                         "others with 1 mrad of noise, in both engines (chaotic gaits: one "
                         "trajectory is one sample); default 1, the exact tables only")
     p.add_argument("--json", type=Path, default=None, help="also write the rows as JSON here")
+    p.add_argument("--set", action="append", default=None, metavar="snake.FIELD=VALUE",
+                   help="a SnakeConfig field for both engines, as snakewarp evolve takes it "
+                        "(snake.max_torque_nm=50)")
     args = p.parse_args(argv)
+
+    def robot(snake: SnakeConfig) -> SnakeConfig:
+        try:
+            return merge(EvolveConfig(snake=snake), parse_sets(args.set)).snake
+        except ConfigError as e:
+            p.error(str(e))
+
     if args.runs is not None:
         snake, names, tables = evolved_gaits(args.runs)
+        snake = robot(snake)
     else:
         names = [n for n in args.gaits.split(",") if n] or list(REFERENCE_GAITS)
         unknown = [n for n in names if n not in REFERENCE_GAITS]
         if unknown:
             p.error(f"unknown gait(s) {unknown}; valid: {sorted(REFERENCE_GAITS)}")
-        snake = SnakeConfig()
+        snake = robot(SnakeConfig())
         tables = np.stack([REFERENCE_GAITS[n](snake) for n in names])
     if args.substeps is not None:
         snake = snake.model_copy(update={"substeps": args.substeps})
@@ -436,6 +451,7 @@ def main(argv: list[str] | None = None) -> int:
         f"friction {self_mj}); "
         f"{snake.n_steps} steps x "
         f"{snake.dt_control_s:g} s"
+        + "".join(f"; {s}" for s in args.set or [])
         + (f"; means of {args.copies} copies (1 mrad noise), +- standard errors"
            if args.copies > 1 else "")
         + "; sw = snakewarp, mj = MuJoCo, ratio = sw/mj, "

@@ -231,3 +231,22 @@ def test_dead_joints_are_limp_in_mujoco() -> None:
     dead = MujocoSnakeOptions(dead_joints=tuple(range(SNAKE.n_joints)))
     com = simulate_mujoco(sidewinding(SNAKE)[None], SNAKE, timestep=TIMESTEP, options=dead)
     assert np.linalg.norm(com[0, -1, :2] - com[0, 0, :2]) < 0.01
+
+
+def test_vs_mujoco_set_changes_the_robot_of_both_engines(tmp_path, capsys) -> None:
+    """``vs_mujoco.py --set snake.FIELD=VALUE``: the robot both engines get (the JSON's snake,
+    the tables' length), named in the header; a field SnakeConfig lacks is named."""
+    import json
+
+    from bench.vs_mujoco import main
+
+    out = tmp_path / "rows.json"
+    assert main(["--gaits", "zero", "--no-spread", "--no-poses", "--timestep", "0.001",
+                 "--set", "snake.n_steps=4", "--set", "snake.max_torque_nm=3",
+                 "--json", str(out)]) == 0
+    assert "snake.n_steps=4; snake.max_torque_nm=3" in capsys.readouterr().out
+    snake = json.loads(out.read_text())["snake"]
+    assert (snake["n_steps"], snake["max_torque_nm"]) == (4, 3.0)
+    with pytest.raises(SystemExit) as e:
+        main(["--gaits", "zero", "--set", "snake.nope=1"])
+    assert e.value.code == 2 and "snake.nope" in capsys.readouterr().err
