@@ -34,7 +34,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "snakewarp")]
 
 from bench.adversary import BOUNDS, bounds_text, harms  # noqa: E402
 from bench.throughput import add_precise_option  # noqa: E402
-from snakewarp.config import ConfigError, EvolveConfig, merge, parse_sets  # noqa: E402
+from snakewarp.config import snake_with_sets  # noqa: E402
 from snakewarp.damage import evenly_spread  # noqa: E402
 from snakewarp.physics import simulate  # noqa: E402
 from snakewarp.scene import SCENES, Scene  # noqa: E402
@@ -59,11 +59,10 @@ def main(argv=None) -> int:
                     "(snake.max_torque_nm=50)")
     args = ap.parse_args(argv)
     try:
-        overrides = {"snake.fast_math": not args.precise, **parse_sets(args.set)}
-        full = merge(EvolveConfig(), overrides).snake
-        short = merge(EvolveConfig(), overrides | {"snake.n_steps": args.steps}).snake
+        full = snake_with_sets(SnakeConfig(fast_math=not args.precise), args.set)
+        short = SnakeConfig.model_validate(full.model_dump() | {"n_steps": args.steps})
         dead = evenly_spread(args.damage, full.n_joints)
-    except (ConfigError, ValueError) as e:
+    except ValueError as e:  # a bad --set (ConfigError), --steps or --damage
         ap.error(str(e))
 
     def scene(snake: SnakeConfig, seed: int) -> Scene:

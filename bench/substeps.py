@@ -26,7 +26,9 @@ much of an evolved fitness survives a finer step (summary: median fitness per su
 ``--phenotypes`` takes gaits written as phenotypes (two prefix expressions of ``time`` and
 ``segment_id`` joined by " ; ", as ``snakewarp show`` prints them), and ``--self-friction MU``
 sets the friction between two segments in both engines (``SnakeConfig.self_friction``; 0:
-frictionless). The upright arc whose self contacts creep at the default step:
+frictionless); ``--set snake.FIELD=VALUE`` changes any other setting of the robot in both, as
+``snakewarp evolve`` takes it (the convergence study of your own robot). The upright arc whose
+self contacts creep at the default step:
 
     python bench/substeps.py --phenotypes "(- segment_id time) ; 3.1416" --replicas 1 \
         --substeps 20 40 80 160 320 --mujoco 0.0001 [--self-friction 0]
@@ -44,6 +46,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from snakewarp.config import snake_with_sets
 from snakewarp.fitness import fitness
 from snakewarp.gaits import REFERENCE_GAITS, perturbed_copies
 from snakewarp.physics import simulate
@@ -78,7 +81,16 @@ def main() -> None:
                          "the ground)")
     ap.add_argument("--mujoco", nargs="*", type=float, default=[], metavar="TIMESTEP",
                     help="also MuJoCo's fitness of the same ensembles at these timesteps (s)")
+    ap.add_argument("--set", action="append", default=None, metavar="snake.FIELD=VALUE",
+                    help="a SnakeConfig field for both engines, as snakewarp evolve takes it")
     args = ap.parse_args()
+
+    def robot(snake: SnakeConfig) -> SnakeConfig:
+        try:
+            return snake_with_sets(snake, args.set)
+        except ValueError as err:
+            ap.error(str(err))
+
     if args.replicas < 1:
         ap.error(f"--replicas must be >= 1, got {args.replicas}")
     import warp as wp
@@ -88,10 +100,11 @@ def main() -> None:
         from bench.vs_mujoco import evolved_gaits
 
         base, names, tables = evolved_gaits(args.runs)
+        base = robot(base)
     elif args.phenotypes is not None:
         from snakewarp.controller import angle_table
 
-        base, names = SnakeConfig(n_steps=args.steps), args.phenotypes
+        base, names = robot(SnakeConfig(n_steps=args.steps)), args.phenotypes
         try:
             tables = angle_table(names, base)
         except ValueError as err:  # ControllerError, or an expression that does not parse
@@ -105,7 +118,7 @@ def main() -> None:
                 ap.error(f"--gaits: unknown gait(s) {', '.join(unknown)}; "
                          f"known: {', '.join(names)}")
             names = asked
-        base = SnakeConfig(n_steps=args.steps)
+        base = robot(SnakeConfig(n_steps=args.steps))
         tables = np.stack([REFERENCE_GAITS[n](base) for n in names])
     if args.self_friction is not None:
         base = SnakeConfig.model_validate(base.model_dump() | {"self_friction": args.self_friction})

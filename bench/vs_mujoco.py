@@ -47,7 +47,7 @@ if str(_ROOT) not in sys.path:  # run as a script from anywhere
 
 from snakewarp.mujoco_twin import MujocoSnakeOptions, simulate_mujoco
 from snakewarp.gaits import REFERENCE_GAITS, perturbed_copies
-from snakewarp.config import ConfigError, EvolveConfig, merge, parse_sets
+from snakewarp.config import ConfigError, snake_with_sets
 from snakewarp.snake import SnakeConfig
 
 SPEED_TOLERANCE = 0.5  # relative, +-50 %
@@ -414,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def robot(snake: SnakeConfig) -> SnakeConfig:
         try:
-            return merge(EvolveConfig(snake=snake), parse_sets(args.set)).snake
+            return snake_with_sets(snake, args.set)
         except ConfigError as e:
             p.error(str(e))
 

@@ -267,6 +267,17 @@ def merge(cfg: EvolveConfig, overrides: dict) -> EvolveConfig:
     return validate_config(data, "command line")
 
 
+def snake_with_sets(snake: SnakeConfig, items: list[str] | None) -> SnakeConfig:
+    """``snake`` with ``--set snake.FIELD=VALUE`` options applied and validated, for the tools
+    that take a robot and nothing else of a run (bench/robustness.py, vs_mujoco.py,
+    substeps.py); a field outside ``snake.`` is refused, not ignored."""
+    overrides = parse_sets(items)
+    other = [f for f in overrides if not f.startswith("snake.")]
+    if other:
+        raise ConfigError(f"--set {other[0]}: only snake.FIELD settings apply here (the robot)")
+    return merge(EvolveConfig(snake=snake), overrides).snake
+
+
 def parse_sets(items: list[str] | None) -> dict:
     """``--set FIELD=VALUE`` options as overrides for ``merge``: FIELD a dotted path of
     EvolveConfig (``snake.rolling_resistance_m``), VALUE read as YAML (numbers, true/false,

@@ -75,7 +75,8 @@ def test_set_changes_the_robot_of_every_set_and_a_bad_field_is_named(capsys, mon
     assert [(s.max_torque_nm, s.substeps, s.n_steps) for s in seen] == [(0.5, 10, 3),
                                                                          (0.5, 10, 180)]
     for bad, says in (("snake.nope=1", "snake.nope"), ("snake.max_torque_nm=-1",
-                                                        "greater than 0")):
+                                                        "greater than 0"),
+                      ("gp.population_size=3", "only snake.FIELD settings apply here")):
         with pytest.raises(SystemExit) as e:
             rb.main(["--set", bad, "--full", "0"])
         assert e.value.code == 2 and says in capsys.readouterr().err

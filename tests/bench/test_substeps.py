@@ -84,3 +84,26 @@ def test_a_bad_phenotype_is_named(monkeypatch, capsys):
     with pytest.raises(SystemExit):
         substeps.main()
     assert "--phenotypes: position 1: unclosed '(' of '+' in '(+ time'" in capsys.readouterr().err
+
+
+def test_set_changes_the_robot_and_a_setting_of_a_run_is_refused(monkeypatch, capsys):
+    """``--set snake.FIELD=VALUE``: the robot every substep count simulates; a field outside
+    ``snake.`` is refused by name rather than ignored."""
+    from bench import substeps
+
+    seen = []
+    plain = substeps.simulate
+    monkeypatch.setattr(substeps, "simulate",
+                        lambda tabs, snake, **kw: seen.append(snake) or plain(tabs, snake, **kw))
+    monkeypatch.setattr(sys, "argv", ["substeps.py", "--gaits", "rolling", "--substeps", "5",
+                                      "10", "--replicas", "1", "--steps", "4",
+                                      "--set", "snake.max_torque_nm=0.001"])
+    substeps.main()
+    assert [(s.max_torque_nm, s.substeps, s.n_steps) for s in seen] == [(0.001, 5, 4),
+                                                                        (0.001, 10, 4)]
+    for bad, says in (("gp.population_size=3", "only snake.FIELD settings apply here"),
+                      ("snake.nope=1", "snake.nope")):
+        monkeypatch.setattr(sys, "argv", ["substeps.py", "--set", bad])
+        with pytest.raises(SystemExit) as e:
+            substeps.main()
+        assert e.value.code == 2 and says in capsys.readouterr().err
