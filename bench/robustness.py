@@ -1,8 +1,9 @@
 """No NaN or runaway beyond the tests: many more extreme angle tables, on any device and build.
 
-    python bench/robustness.py [--device cuda:0] [--fast-math | --precise] [--seeds 10 11 12 13 14 15 16 17]
-                               [--tables 1024] [--steps 30] [--full 1024] [--scene clutter]
-                               [--damage 8] [--set snake.FIELD=VALUE ...]
+    python bench/robustness.py [--device cuda:0] [--fast-math | --precise]
+                               [--seeds 10 11 12 13 14 15 16 17] [--tables 1024] [--steps 30]
+                               [--full 1024] [--scene clutter] [--damage 8]
+                               [--set snake.FIELD=VALUE ...]
 
 The tests' extreme tables (``_extreme_tables`` of tests/snakewarp/test_physics.py: random,
 bang-bang, high-frequency bang-bang, out-of-range with NaN and inf, in turn) of ``--steps``
