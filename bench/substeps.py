@@ -46,7 +46,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from snakewarp.config import snake_with_sets
+from snakewarp.config import ConfigError, snake_with_sets
 from snakewarp.fitness import fitness
 from snakewarp.gaits import REFERENCE_GAITS, perturbed_copies
 from snakewarp.physics import simulate
@@ -88,7 +88,7 @@ def main() -> None:
     def robot(snake: SnakeConfig) -> SnakeConfig:
         try:
             return snake_with_sets(snake, args.set)
-        except ValueError as err:
+        except ConfigError as err:
             ap.error(str(err))
 
     if args.replicas < 1:
