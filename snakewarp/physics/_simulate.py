@@ -252,7 +252,8 @@ def simulate(
         vertical axis), [..., 1] vertical. Non-finite values count as 0; all are clamped to
         +-snake.joint_limit_rad and held for each control step of snake.dt_control_s.
     dead_joints: joint indices (0 = next to the head) whose actuators are dead: limp, limits kept.
-    drop_height_m: the straight initial pose is lifted by this much above resting on the ground.
+    drop_height_m: the straight initial pose is lifted by this much (m, >= 0) above resting on
+        the ground.
     device: "cpu", "cuda:N", or "cuda:N+cpu": the GPU and the host's cores together, the host
         taking the last ``host_share`` snakes (small populations run on the host alone, where
         a snake is faster than on one GPU thread).
@@ -293,7 +294,14 @@ def simulate(
         if not 0 <= int(j) < snake.n_joints:
             raise ValueError(f"simulate: dead joint {j} outside 0..{snake.n_joints - 1}")
         dead[int(j)] = 1
-    scene.check_start(snake, float(drop_height_m))
+    drop = float(drop_height_m)
+    if not (np.isfinite(drop) and drop >= 0.0):  # below 0 the spheres would start in the ground
+        raise ValueError(f"simulate: drop_height_m must be a finite height >= 0 (m), got "
+                         f"{drop_height_m!r}")
+    whole = isinstance(threads, (int, np.integer)) and not isinstance(threads, bool)
+    if threads is not None and not (whole and threads >= 1):
+        raise ValueError(f"simulate: threads must be a whole number >= 1 or None, got {threads!r}")
+    scene.check_start(snake, drop)
     boxes = np.asarray(scene.boxes, dtype=np.float32).reshape(-1, 2, 3)
     n_boxes = boxes.shape[0]
     # Warp arrays must not be empty-shaped in a launch; a dummy box is never looked at (n_boxes=0)
@@ -308,7 +316,7 @@ def simulate(
 
     def run(part: np.ndarray, on: str, n_threads: int | None) -> Rollout:
         return _launch(part, snake, dead, box_pad, n_boxes, on, record == "segments",
-                       float(drop_height_m), n_threads, block_dim, lanes, profile, audit)
+                       drop, n_threads, block_dim, lanes, profile, audit)
 
     check_device(device)
     parts = device.split("+")

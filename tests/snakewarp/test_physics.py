@@ -360,6 +360,12 @@ def test_api_shapes_and_errors():
         simulate(tab, snake, dead_joints=(snake.n_joints,))
     with pytest.raises(ValueError, match="record"):
         simulate(tab, snake, record="everything")
+    for height in (-0.01, float("nan"), float("inf")):  # in the ground, or nowhere
+        with pytest.raises(ValueError, match="drop_height_m"):
+            simulate(tab, snake, drop_height_m=height)
+    for threads in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="threads"):
+            simulate(tab, snake, threads=threads)
 
 
 def test_gpu_scratch_layout_gives_the_same_result(monkeypatch):
