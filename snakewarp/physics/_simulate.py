@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 import threading
 from dataclasses import dataclass, fields
@@ -207,12 +208,6 @@ def cuda_launch(pop: int, sm_count: int, lanes: int | None = None) -> tuple[int,
         return 1, cuda_block_dim(pop, sms)
     return lanes, lanes if alone else max(lanes, 32)
 
-
-#: chunks of the population a CPU launch cuts for each of its threads to take in turn: in a
-#: 40-generation run of the paper's setup on 2 cores the slower of two threads made the
-#: physics take 1.045-1.048x the time of a perfect balance when each thread took half the
-#: population, 1.018x with these chunks (docs/results/cpu-2026-12-25f)
-HOST_CHUNKS_PER_THREAD = 16
 
 #: threads per snake of a default launch where each snake has a warp of its own ...
 COOP_LANES = 16
@@ -559,33 +554,24 @@ def _launch(a: np.ndarray, snake: SnakeConfig, dead: np.ndarray, box_pad: np.nda
     if dev.is_cpu:
         # Warp's CPU blocks keep their shared memory in a process-wide slot: one thread at a time
         n_threads = 1 if lanes > 1 else max(1, min(pop, threads or os.cpu_count() or 1))
-        # Snakes cost unequal times (a generation's tables differ), so the population is cut
-        # into chunks that the threads take in turn, not into one part a thread.
-        size = -(-pop // (n_threads * HOST_CHUNKS_PER_THREAD)) if n_threads > 1 else pop
+        bounds = np.linspace(0, pop, n_threads + 1).astype(int)
         cmds = [
             wp.launch(
                 kernel,
-                dim=(min(size, pop - lo), lanes),
+                dim=(int(hi - lo), lanes),
                 block_dim=block_dim or 1,
-                inputs=args(lo),
+                inputs=args(int(lo)),
                 device=device,
                 record_cmd=True,
             )
-            for lo in range(0, pop, size)
+            for lo, hi in itertools.pairwise(bounds)
+            if hi > lo
         ]
-        if n_threads == 1:
-            for c in cmds:
-                c.launch()
+        if len(cmds) == 1:
+            cmds[0].launch()
         else:
-            # the compiled CPU kernel is called through ctypes, which releases the GIL; taking
-            # the next chunk is one next() of a shared iterator, which the GIL makes atomic
-            queue = iter(cmds)
-
-            def work() -> None:
-                for c in queue:
-                    c.launch()
-
-            workers = [threading.Thread(target=work) for _ in range(n_threads)]
+            # the compiled CPU kernel is called through ctypes, which releases the GIL
+            workers = [threading.Thread(target=c.launch) for c in cmds]
             for t in workers:
                 t.start()
             for t in workers:

@@ -295,18 +295,15 @@ def test_the_audit_checks_every_substep_and_changes_nothing_else(monkeypatch):
         np.testing.assert_array_equal(getattr(shared, f), getattr(b, f)[:4], err_msg=f)
 
 
-def test_same_inputs_give_bit_identical_output_on_any_thread_split(monkeypatch):
+def test_same_inputs_give_bit_identical_output_on_any_thread_split():
     snake = SnakeConfig(n_steps=30)
     rng = np.random.default_rng(4)
     tab = _extreme_tables(snake, rng, 7)
     r1 = simulate(tab, snake, record="segments", threads=1)
-    r2 = simulate(tab, snake, record="segments", threads=2)  # chunks of one snake
+    r2 = simulate(tab, snake, record="segments", threads=2)
     r3 = simulate(tab, snake, record="segments", threads=3)
     assert np.array_equal(r1.segments, r2.segments)
     assert np.array_equal(r1.segments, r3.segments)
-    # chunks of two snakes and one of the last snake, which the two threads take in turn
-    monkeypatch.setattr("snakewarp.physics._simulate.HOST_CHUNKS_PER_THREAD", 2)
-    assert np.array_equal(r1.segments, simulate(tab, snake, record="segments", threads=2).segments)
     assert np.array_equal(r1.com, simulate(tab, snake).com)
     # one snake alone gives the same as inside a population
     assert np.array_equal(simulate(tab[3:4], snake).com[0], r1.com[3])

@@ -1,4 +1,5 @@
-"""How long a CPU evolution's physics waits for the slower of its launch threads.
+"""How long a CPU evolution's physics waits for the slower of its launch threads (with
+host_chunks_tried.patch applied: the tree as it stood at e2f565f).
 
     CHUNKS=16 python docs/results/cpu-2026-12-25f/thread_wait.py [GENERATIONS]
 
