@@ -297,6 +297,11 @@ def simulate_mujoco(
         raise ValueError(
             f"snakewarp.mujoco_twin: record must be 'com' or 'segments', got {record!r}"
         )
+    whole = isinstance(threads, (int, np.integer)) and not isinstance(threads, bool)
+    if threads is not None and not (whole and threads >= 1):
+        raise ValueError(
+            f"snakewarp.mujoco_twin: threads must be a whole number >= 1 or None, got {threads!r}"
+        )
     a = _check_angles(angles, snake)
     pop, steps = a.shape[:2]
     model = build_model(snake, scene_boxes, timestep, options)

@@ -147,6 +147,9 @@ def test_simulate_mujoco_splits_the_population_over_threads_bit_for_bit() -> Non
                                   one)
     np.testing.assert_array_equal(simulate_mujoco(tables[1:2], SNAKE, timestep=TIMESTEP,
                                                   threads=4), one[1:2])
+    for threads in (0, -1, 1.5):
+        with pytest.raises(ValueError, match="threads"):
+            simulate_mujoco(tables, SNAKE, timestep=TIMESTEP, threads=threads)
 
 
 def test_a_replicated_run_is_checked_in_mujoco_over_its_own_perturbations() -> None:
