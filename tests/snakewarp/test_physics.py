@@ -1042,11 +1042,12 @@ def test_rolling_resistance_brings_the_rolling_arc_to_rest():
     depends on the last bits of the arithmetic and on self contacts (seed 25, table 21 since
     they are held, ``self_static_friction``; seed 9, table 39 since the joint stops; seed 24,
     table 141 before them; seed 23, table 121 and seed 6, table 13 with earlier solvers). With a
-    rolling resistance of 0.1 mm this one stops, as in MuJoCo (soft contacts), gaining no more
+    rolling resistance of 0.1 mm this one stops, as it does in MuJoCo, gaining no more
     energy than the servos' own work. (Of the 22 arcs of seeds 6-25 that roll faster than
     5 cm/s, 3 stop so, as 3 of 14, of 8 and of 9 did before; with held self contacts 7 of 25
     stop below 5 mm/s; the others keep moving with the servos' work, physics README, "Rolling
-    resistance".)"""
+    resistance". This arc also stops at 10 or 40 substeps: most such arcs are the default
+    step's; MuJoCo stops it with contacts of every stiffness from 0.2 to 2 ms, same section.)"""
     tab = _constant_limit_poses(SnakeConfig(), np.random.default_rng(25), 200)[21:22]
     free, resisted = SnakeConfig(), SnakeConfig(rolling_resistance_m=1e-4)
     r_free, r_res = simulate(tab, free), simulate(tab, resisted)
